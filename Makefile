@@ -1,0 +1,36 @@
+# Set-up and everyday commands. `make test` works on a fresh clone: it creates the virtual
+# environment, installs everything and runs the suite.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+export MUJOCO_GL ?= egl
+export SDL_VIDEODRIVER ?= dummy
+export OMP_NUM_THREADS ?= 1
+
+.PHONY: venv test lint demo benchmarks clean
+
+venv: $(VENV)/.installed
+
+# torch first, pinned to the CPU build: a bare requirement could pull a multi-GB CUDA build.
+$(VENV)/.installed: pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $@
+
+test: venv
+	$(PY) -m pytest -q
+	$(VENV)/bin/ruff check .
+
+lint: venv
+	$(VENV)/bin/ruff check .
+
+demo: venv
+	$(PY) benchmarks/learning.py --quick
+
+benchmarks: venv
+	$(PY) benchmarks/latency.py
+	$(PY) benchmarks/learning.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,1 @@
+"""Running a study: protocol, counterbalancing, store and session loop (issue 3)."""
