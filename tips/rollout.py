@@ -1,0 +1,88 @@
+"""Episodes without a study around them: one teaching episode, and the policy's evaluation.
+
+The study runner has its own loop (storage, pacing, the participant interface); these are for
+benchmarks, tests and anyone who uses `tips` as a library.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from tips.tasks import Task
+
+
+@dataclass
+class EpisodeResult:
+    """Return, length and feedback of one episode."""
+
+    episode_return: float
+    length: int
+    feedback_steps: int
+    terminated: bool
+    stopped_by_teacher: bool = False
+
+    @property
+    def feedback_rate(self) -> float:
+        return self.feedback_steps / max(self.length, 1)
+
+
+def run_episode(env: gym.Env, agent: Any, teacher: Any, seed: int) -> EpisodeResult:
+    """One episode of ``agent`` with ``teacher`` giving feedback before every step."""
+    obs, _ = env.reset(seed=seed)
+    teacher.reset()
+    last_action = None
+    total, length, feedback_steps = 0.0, 0, 0
+    terminated = truncated = stopped = False
+    while not (terminated or truncated or stopped):
+        fb = teacher.feedback(obs, last_action)
+        action = agent.act(obs, fb)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        agent.observe(obs)
+        total += float(reward)
+        length += 1
+        feedback_steps += int(fb.given)
+        last_action = action
+        stopped = fb.end_episode
+    agent.end_episode()
+    return EpisodeResult(total, length, feedback_steps, bool(terminated), stopped)
+
+
+@dataclass
+class Evaluator:
+    """Runs a policy alone on fixed seeds, all rollouts in lock-step with batched actions."""
+
+    task: Task
+    seeds: tuple[int, ...]
+    envs: list[gym.Env] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        self.envs = [self.task.make_env() for _ in self.seeds]
+
+    def returns(self, policy: Any) -> np.ndarray:
+        """Return of each rollout; ``policy`` maps a batch of observations to a batch of actions."""
+        obs = np.stack([env.reset(seed=int(s))[0] for env, s in zip(self.envs, self.seeds, strict=True)])
+        alive = np.ones(len(self.envs), dtype=bool)
+        totals = np.zeros(len(self.envs))
+        while alive.any():
+            idx = np.flatnonzero(alive)
+            actions = policy(obs[idx].astype(np.float32))
+            for j, i in enumerate(idx):
+                o, r, term, trunc, _ = self.envs[i].step(actions[j])
+                obs[i] = o
+                totals[i] += float(r)
+                if term or trunc:
+                    alive[i] = False
+        return totals
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def episode_seeds(seed: int, n: int) -> list[int]:
+    """Per-episode environment seeds derived from one seed: episode k always starts the same."""
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence([seed, 1]).spawn(n)]
