@@ -34,7 +34,12 @@ class PoleAngleLimit(gym.Wrapper):
 
     def __init__(self, env: gym.Env, degrees: float) -> None:
         super().__init__(env)
-        env.unwrapped.theta_threshold_radians = math.radians(degrees)
+        sim = env.unwrapped
+        sim.theta_threshold_radians = math.radians(degrees)
+        high = sim.observation_space.high.copy()
+        high[2] = 2 * sim.theta_threshold_radians  # gymnasium's convention: twice the limit
+        sim.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
+        self.observation_space = sim.observation_space
 
 
 class CartPoleIntegrator(gym.Wrapper):

@@ -37,7 +37,8 @@ def cartpole_step(state: np.ndarray, force: float) -> np.ndarray:
     pml = _M_POLE * CARTPOLE_HALF_LENGTH
     cos, sin = math.cos(theta), math.sin(theta)
     temp = (force + pml * theta_dot**2 * sin) / total
-    theta_acc = (_GRAVITY * sin - cos * temp) / (CARTPOLE_HALF_LENGTH * (4.0 / 3.0 - _M_POLE * cos**2 / total))
+    theta_acc = (_GRAVITY * sin - cos * temp) / (
+        CARTPOLE_HALF_LENGTH * (4.0 / 3.0 - _M_POLE * cos**2 / total))
     x_acc = temp - pml * theta_acc * cos / total
     x_dot += _TAU * x_acc
     x += _TAU * x_dot

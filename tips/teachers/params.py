@@ -16,12 +16,12 @@ from typing import Any
 #   cartpole: tip offset in m; reacher: fingertip offset per axis in m;
 #   lunarlander: the heuristic's hover_todo / angle_todo (the engines fire at 0.05 / 0.025).
 # Action teachers: |a* - a| per dimension in action units (LunarLander: in engine effect, see
-# corrective.engine_effect; CartPole: the oracle's LQR force in N). Action teleoperation: the
+# corrective.action_effect; CartPole: the oracle's LQR force in N). Action teleoperation: the
 # wanted action's magnitude below which no key is pressed (Reacher: half the teleop step, i.e. the
 # nearest of -step, 0, +step; LunarLander: any firing engine is worth a key).
 TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "cartpole": {
-        "anticipation": 12.0,
+        "anticipation": 15.0,
         "state_dead_band": (0.02,),
         "action_dead_band": (0.0,),
         "teleop_dead_band": (0.0,),
@@ -65,6 +65,8 @@ class TeacherParams:
     """An episode improves when its normalised return beats the best so far by more than this."""
     min_episodes: int = 5
     """Never stop before this many episodes."""
+    action_window: int = 4
+    """Action teachers, continuous tasks: the agent's action is judged as the mean of the last this many."""
     hold_still: bool = True
     """Reacher state teachers: press the hold-still key near the target while the arm moves."""
     hold_speed: float = 0.05
@@ -122,7 +124,7 @@ def _validate(p: TeacherParams) -> None:
             raise bad(name, "it must be a finite number")
         return float(v)
 
-    for name, lo in (("reaction_delay", 0), ("patience", 1), ("min_episodes", 0)):
+    for name, lo in (("reaction_delay", 0), ("patience", 1), ("min_episodes", 0), ("action_window", 1)):
         v = getattr(p, name)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise bad(name, f"it must be an integer >= {lo}")

@@ -1,0 +1,139 @@
+"""Machinery every simulated teacher shares: delay, thinning, lapses, errors, the stop rule.
+
+A subclass only says what a person would want to correct in one (delayed) observation:
+`wanted(seen_obs, last_action)` returns a sign vector, or None when there is nothing to say.
+`BaseTeacher.feedback` then applies, in this order, each with draws from the teacher's own
+``Generator(PCG64(seed))``:
+
+1. thinning (corrective teachers only): the correction is due with probability
+   ``max(min_rate, 1 - thinning * clip(n, 0, 1))``, n = last episode's normalised return
+   (1 before the first episode ends);
+2. lapse: a due correction is given with probability ``feedback_probability``;
+3. error: each nonzero sign of a given correction is flipped with ``error_probability``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections import deque
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
+
+import numpy as np
+
+from tips.feedback import NO_FEEDBACK, Feedback
+from tips.tasks import Task
+from tips.teachers.params import TeacherParams
+
+
+class Teacher(Protocol):
+    """What the study loop needs from a teacher, simulated or not."""
+
+    def reset(self) -> None: ...
+
+    def feedback(self, obs: np.ndarray, last_action: int | np.ndarray | None) -> Feedback: ...
+
+    def end_episode(self, episode_return: float) -> bool: ...
+
+
+@dataclass
+class TeacherCounters:
+    """Measured behaviour, over the teacher's whole life (not reset between episodes)."""
+
+    steps: int = 0  # feedback() calls
+    wanted: int = 0  # steps where the rule had a correction
+    due: int = 0  # wanted steps that survived thinning (all of them for teleoperation)
+    given: int = 0  # due steps without a lapse
+    signs: int = 0  # nonzero signs in given feedback, each a chance to flip
+    flipped: int = 0  # signs given in the wrong direction
+    hold: int = 0  # given "hold still" feedback (all signs zero)
+
+    @property
+    def lapse_rate(self) -> float:
+        return 1.0 - self.given / self.due if self.due else float("nan")
+
+    @property
+    def error_rate(self) -> float:
+        return self.flipped / self.signs if self.signs else float("nan")
+
+
+class BaseTeacher(ABC):
+    """Shared part of the four teachers; subclasses define `wanted` and the class attributes."""
+
+    kind: ClassVar[str]
+    space: ClassVar[str]  # which per-task dead band: "state", "action" or "teleop"
+    thins: ClassVar[bool]  # corrective teachers give less feedback as the agent improves
+
+    def __init__(self, task: Task, params: TeacherParams, seed: int) -> None:
+        self.task = task
+        self.params = params
+        self.rng = np.random.Generator(np.random.PCG64(seed))
+        n_dims = task.n_features if self.space == "state" else (1 if task.discrete else task.action_dim)
+        self.dead_band = np.asarray(params.dead_bands(task.name, self.space, n_dims), dtype=np.float64)
+        self.look_ahead = params.look_ahead(task.name)
+        self.counters = TeacherCounters()
+        self._seen: deque[np.ndarray] = deque(maxlen=params.reaction_delay + 1)
+        self.episodes = 0
+        self.last_normalised: float | None = None
+        self.best_normalised = -np.inf
+        self.since_improvement = 0
+
+    @abstractmethod
+    def wanted(self, obs: np.ndarray, last_action: int | np.ndarray | None) -> np.ndarray | None:
+        """Signs a perfect-but-human judge would give for ``obs``; None: nothing to correct."""
+
+    @property
+    def due_rate(self) -> float:
+        """Probability that a wanted correction is due, from the thinning rule."""
+        if not self.thins or self.last_normalised is None:
+            return 1.0
+        p = self.params
+        return max(p.min_rate, 1.0 - p.thinning * float(np.clip(self.last_normalised, 0.0, 1.0)))
+
+    def reset(self) -> None:
+        """Start of an episode: forget the observations of the last one."""
+        self._seen.clear()
+
+    def feedback(self, obs: np.ndarray, last_action: int | np.ndarray | None) -> Feedback:
+        """The feedback for this step, judged on the observation `reaction_delay` steps ago."""
+        self._seen.append(np.array(obs, dtype=np.float64))
+        c = self.counters
+        c.steps += 1
+        h = self.wanted(self._seen[0], last_action)
+        if h is None:
+            return NO_FEEDBACK
+        c.wanted += 1
+        if self.thins and self.rng.random() >= self.due_rate:
+            return NO_FEEDBACK
+        c.due += 1
+        if self.rng.random() >= self.params.feedback_probability:
+            return NO_FEEDBACK
+        c.given += 1
+        h = np.array(h, dtype=np.int8)
+        nonzero = np.flatnonzero(h)
+        if nonzero.size == 0:
+            c.hold += 1
+        else:
+            flip = self.rng.random(nonzero.size) < self.params.error_probability
+            h[nonzero[flip]] *= -1
+            c.signs += nonzero.size
+            c.flipped += int(flip.sum())
+        return Feedback(h=h)
+
+    def end_episode(self, episode_return: float) -> bool:
+        """Record the return; False once the best normalised return has plateaued.
+
+        An episode improves when its normalised return exceeds the best so far by more than
+        `min_improvement` (the best is only moved then). Teaching stops after `patience`
+        episodes in a row without improvement, but never before `min_episodes` episodes.
+        """
+        self.episodes += 1
+        n = float(self.task.normalise_return(episode_return))
+        self.last_normalised = n
+        if n > self.best_normalised + self.params.min_improvement:
+            self.best_normalised = n
+            self.since_improvement = 0
+        else:
+            self.since_improvement += 1
+        return not (self.episodes >= self.params.min_episodes
+                    and self.since_improvement >= self.params.patience)
