@@ -86,3 +86,47 @@ class Evaluator:
 def episode_seeds(seed: int, n: int) -> list[int]:
     """Per-episode environment seeds derived from one seed: episode k always starts the same."""
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence([seed, 1]).spawn(n)]
+
+
+TEACHER_FOR_METHOD = {"tips": "state", "dcoach": "action",
+                      "teleop_state": "state_teleop", "teleop_action": "action_teleop"}
+
+
+@dataclass
+class TeachingEpisode:
+    """One episode of a simulated teaching run, with the policy's evaluation after it."""
+
+    episode: int
+    episode_return: float
+    length: int
+    feedback_rate: float
+    evaluation: float | None  # mean return of the policy alone; None for teleoperation
+
+
+def teach(task: Task, method: str, seed: int, max_episodes: int, eval_seeds: tuple[int, ...],
+          teacher_params: Any = None) -> list[TeachingEpisode]:
+    """A simulated participant teaching ``method`` on ``task`` until it stops or ``max_episodes``.
+
+    The teacher is the default kind for the method (`TEACHER_FOR_METHOD`); its stop rule ends
+    the run early. Learning methods are evaluated on ``eval_seeds`` after every episode.
+    """
+    from tips.agents import make_agent
+    from tips.teachers import make_teacher
+
+    agent = make_agent(method, task, seed)
+    teacher = make_teacher(TEACHER_FOR_METHOD[method], task, teacher_params, seed)
+    env = task.make_env()
+    agent.prepare(env)
+    evaluator = Evaluator(task, eval_seeds) if agent.learns else None
+    history = []
+    for k, env_seed in enumerate(episode_seeds(seed, max_episodes)):
+        result = run_episode(env, agent, teacher, env_seed)
+        score = float(evaluator.returns(agent.policy).mean()) if evaluator else None
+        history.append(TeachingEpisode(k + 1, result.episode_return, result.length,
+                                       result.feedback_rate, score))
+        if not teacher.end_episode(result.episode_return):
+            break
+    env.close()
+    if evaluator:
+        evaluator.close()
+    return history

@@ -368,6 +368,7 @@ REACHER = Task(
     error_constant=0.008,
     n_explore=10_000,
     n_action_samples=500,
+    tie_tolerance=0.1,  # the FDM's one-step tip error (~0.5 mm) is ~0.06 e: closer costs are ties
     dcoach_error=0.15,
     fdm_layers=(64, 64),
     policy_layers=(32, 32),

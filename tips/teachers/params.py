@@ -63,7 +63,7 @@ class TeacherParams:
     """Stop teaching after this many episodes without an improvement of the best return."""
     min_improvement: float = 0.02
     """An episode improves when its normalised return beats the best so far by more than this."""
-    min_episodes: int = 5
+    min_episodes: int = 10
     """Never stop before this many episodes."""
     action_window: int = 4
     """Action teachers, continuous tasks: the agent's action is judged as the mean of the last this many."""
