@@ -1,0 +1,423 @@
+"""The study's SQLite store: one file per study, written by this module alone.
+
+Layout of a data directory::
+
+    study.db               the truth (WAL journal)
+    checkpoints/p007/a1/   agent (+ simulated participant) state after the last finished episode
+    locks/p007.lock        held while participant 7 is being run
+
+Guarantees:
+
+- Steps are flushed at least every ``flush_seconds`` (1 s) during an episode, so a crash loses
+  at most about a second of steps; they stay in the database, marked with their episode.
+- A finished episode is committed in one transaction with its evaluation and never rewritten.
+- An episode that was running when the process died is marked ``interrupted`` (kept, never
+  deleted); the episode is then run again from its start under a new row.
+- The checkpoint after episode k is written atomically (temp file + rename) *before* episode k
+  is committed; resuming loads the checkpoint of the last committed episode. Older checkpoints
+  of a condition are removed once a newer episode is committed (they are derived state: the
+  stored steps and evaluations are the data).
+- ``--redo`` starts a new attempt of a participant; earlier attempts stay in the store.
+- The protocol's text and hash are stored; a changed protocol is refused unless allowed, and
+  then stored as a new version beside the old.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import io
+import json
+import os
+import socket
+import sqlite3
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+SCHEMA_VERSION = 1
+DB_NAME = "study.db"
+PRACTICE = "__practice__"
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS protocol_versions (
+    hash TEXT PRIMARY KEY, name TEXT NOT NULL, text TEXT NOT NULL, canonical TEXT NOT NULL,
+    first_used TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS participants (
+    participant INTEGER PRIMARY KEY, task TEXT NOT NULL, sequence_index INTEGER NOT NULL,
+    conditions TEXT NOT NULL, seed INTEGER NOT NULL, created TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS attempts (
+    participant INTEGER NOT NULL REFERENCES participants(participant), attempt INTEGER NOT NULL,
+    simulated INTEGER NOT NULL, status TEXT NOT NULL, started TEXT NOT NULL, ended TEXT,
+    PRIMARY KEY (participant, attempt));
+CREATE TABLE IF NOT EXISTS sessions (
+    id INTEGER PRIMARY KEY AUTOINCREMENT, participant INTEGER NOT NULL, attempt INTEGER NOT NULL,
+    protocol_hash TEXT NOT NULL REFERENCES protocol_versions(hash), code_version TEXT NOT NULL,
+    git_commit TEXT, host TEXT NOT NULL, pid INTEGER NOT NULL, simulated INTEGER NOT NULL,
+    max_episodes INTEGER NOT NULL, started TEXT NOT NULL, ended TEXT, status TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS conditions (
+    participant INTEGER NOT NULL, attempt INTEGER NOT NULL, condition TEXT NOT NULL,
+    position INTEGER NOT NULL, method TEXT NOT NULL, space TEXT NOT NULL, status TEXT NOT NULL,
+    stop_reason TEXT, started TEXT, ended TEXT,
+    PRIMARY KEY (participant, attempt, condition));
+CREATE TABLE IF NOT EXISTS episodes (
+    id INTEGER PRIMARY KEY AUTOINCREMENT, participant INTEGER NOT NULL, attempt INTEGER NOT NULL,
+    condition TEXT NOT NULL, episode INTEGER NOT NULL, practice INTEGER NOT NULL,
+    seed INTEGER NOT NULL, status TEXT NOT NULL, session_id INTEGER NOT NULL REFERENCES sessions(id),
+    return REAL, length INTEGER, feedback_steps INTEGER, terminated INTEGER,
+    participant_stopped INTEGER, timing TEXT, started TEXT NOT NULL, ended TEXT);
+CREATE UNIQUE INDEX IF NOT EXISTS one_completed_episode ON episodes
+    (participant, attempt, condition, episode) WHERE status = 'completed';
+CREATE TABLE IF NOT EXISTS steps (
+    episode_id INTEGER NOT NULL REFERENCES episodes(id), t INTEGER NOT NULL,
+    obs BLOB NOT NULL, action BLOB NOT NULL, feedback BLOB, reward REAL NOT NULL,
+    demonstrated INTEGER NOT NULL, terminated INTEGER NOT NULL, truncated INTEGER NOT NULL,
+    wall_time REAL NOT NULL, PRIMARY KEY (episode_id, t)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS evaluations (
+    episode_id INTEGER PRIMARY KEY REFERENCES episodes(id), mean_return REAL NOT NULL,
+    returns TEXT NOT NULL, seeds TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS questionnaires (
+    participant INTEGER NOT NULL, attempt INTEGER NOT NULL, condition TEXT NOT NULL,
+    instrument TEXT NOT NULL, scale TEXT NOT NULL, answers TEXT NOT NULL, submitted TEXT NOT NULL,
+    PRIMARY KEY (participant, attempt, condition, instrument));
+CREATE TABLE IF NOT EXISTS events (
+    id INTEGER PRIMARY KEY AUTOINCREMENT, session_id INTEGER, time TEXT NOT NULL,
+    kind TEXT NOT NULL, detail TEXT NOT NULL);
+"""
+
+
+class StoreError(Exception):
+    """A refusal of the store: a clear sentence for the person at the terminal."""
+
+
+def now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def to_blob(x: Any, dtype: type = np.float32) -> bytes:
+    return np.asarray(x, dtype=dtype).tobytes()
+
+
+def from_blob(b: bytes | None, dtype: type = np.float32) -> np.ndarray | None:
+    return None if b is None else np.frombuffer(b, dtype=dtype)
+
+
+@dataclass(frozen=True)
+class EpisodeKey:
+    participant: int
+    attempt: int
+    condition: str
+    episode: int
+
+
+class ParticipantLock:
+    """An exclusive lock on one participant across processes (released by the OS on any death)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(self._fd, 64, 0).decode(errors="replace").strip() or "unknown"
+            os.close(self._fd)
+            raise StoreError(f"participant is being run by another process (pid {holder}); "
+                             "wait for it to finish or stop it first") from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, str(os.getpid()).encode(), 0)
+
+    def release(self) -> None:
+        fcntl.flock(self._fd, fcntl.LOCK_UN)
+        os.close(self._fd)
+
+
+class Store:
+    """Read and write access to one study's data directory."""
+
+    def __init__(self, data_dir: Path | str, *, flush_seconds: float = 1.0, create: bool = True) -> None:
+        self.data_dir = Path(data_dir)
+        self.path = self.data_dir / DB_NAME
+        if not create and not self.path.exists():
+            raise StoreError(f"no study data in {self.data_dir} (no {DB_NAME})")
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self.flush_seconds = flush_seconds
+        self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        self.db.row_factory = sqlite3.Row
+        try:
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=NORMAL")
+            self.db.execute("PRAGMA foreign_keys=ON")
+            with self.transaction():
+                for statement in _statements():
+                    self.db.execute(statement)
+                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{self.path} is not a readable study database: {exc}") from None
+        version = self.db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+        if version is None or int(version[0]) != SCHEMA_VERSION:
+            raise StoreError(f"{self.path}: schema version {version and version[0]}, "
+                             f"this code reads version {SCHEMA_VERSION}")
+        self._pending_steps: list[tuple] = []
+        self._last_flush = time.perf_counter()
+
+    # ------------------------------------------------------------------ plumbing
+
+    @contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """One atomic write: everything inside commits together or not at all."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            yield self.db
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        self.db.execute("COMMIT")
+
+    def close(self) -> None:
+        self.flush_steps()
+        self.db.close()
+
+    def lock_participant(self, participant: int) -> ParticipantLock:
+        return ParticipantLock(self.data_dir / "locks" / f"p{participant:03d}.lock")
+
+    # ------------------------------------------------------------------ protocol
+
+    def protocol_versions(self) -> list[sqlite3.Row]:
+        return self.db.execute("SELECT * FROM protocol_versions ORDER BY first_used").fetchall()
+
+    def record_protocol(self, name: str, digest: str, text: str, canonical: dict) -> None:
+        with self.transaction():
+            self.db.execute("INSERT OR IGNORE INTO protocol_versions VALUES (?, ?, ?, ?, ?)",
+                            (digest, name, text, json.dumps(canonical, sort_keys=True), now()))
+
+    def has_data(self) -> bool:
+        return self.db.execute("SELECT 1 FROM episodes LIMIT 1").fetchone() is not None
+
+    # ------------------------------------------------------------------ participants and attempts
+
+    def ensure_participant(self, participant: int, task: str, sequence_index: int,
+                           conditions: Sequence[str], seed: int) -> None:
+        """Record the participant's assignment; refuse if it differs from the stored one."""
+        row = self.db.execute("SELECT * FROM participants WHERE participant = ?", (participant,)).fetchone()
+        stored = (task, sequence_index, json.dumps(list(conditions)), seed)
+        if row is None:
+            with self.transaction():
+                self.db.execute("INSERT INTO participants VALUES (?, ?, ?, ?, ?, ?)",
+                                (participant, *stored, now()))
+        elif (row["task"], row["sequence_index"], row["conditions"], row["seed"]) != stored:
+            raise StoreError(
+                f"participant {participant} was assigned task {row['task']}, order "
+                f"{' -> '.join(json.loads(row['conditions']))}, seed {row['seed']}; the protocol now gives "
+                f"{task}, {' -> '.join(conditions)}, seed {seed}. Refusing to mix them.")
+
+    def latest_attempt(self, participant: int) -> sqlite3.Row | None:
+        return self.db.execute("SELECT * FROM attempts WHERE participant = ? ORDER BY attempt DESC LIMIT 1",
+                               (participant,)).fetchone()
+
+    def new_attempt(self, participant: int, simulated: bool) -> int:
+        with self.transaction():
+            row = self.db.execute("SELECT COALESCE(MAX(attempt), 0) FROM attempts WHERE participant = ?",
+                                  (participant,)).fetchone()
+            attempt = int(row[0]) + 1
+            self.db.execute("INSERT INTO attempts VALUES (?, ?, ?, 'running', ?, NULL)",
+                            (participant, attempt, int(simulated), now()))
+        return attempt
+
+    def finish_attempt(self, participant: int, attempt: int) -> None:
+        with self.transaction():
+            self.db.execute("UPDATE attempts SET status = 'completed', ended = ? "
+                            "WHERE participant = ? AND attempt = ?", (now(), participant, attempt))
+
+    # ------------------------------------------------------------------ sessions and events
+
+    def begin_session(self, participant: int, attempt: int, protocol_hash: str, code_version: str,
+                      git_commit: str | None, simulated: bool, max_episodes: int) -> int:
+        with self.transaction():
+            cur = self.db.execute(
+                "INSERT INTO sessions (participant, attempt, protocol_hash, code_version, git_commit, host, "
+                "pid, simulated, max_episodes, started, status) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'running')",
+                (participant, attempt, protocol_hash, code_version, git_commit, socket.gethostname(),
+                 os.getpid(), int(simulated), max_episodes, now()))
+        return int(cur.lastrowid)
+
+    def end_session(self, session_id: int, status: str) -> None:
+        self.flush_steps()
+        with self.transaction():
+            self.db.execute("UPDATE sessions SET ended = ?, status = ? WHERE id = ?", (now(), status, session_id))
+
+    def protocol_hashes_used(self) -> set[str]:
+        return {r[0] for r in self.db.execute("SELECT DISTINCT protocol_hash FROM sessions")}
+
+    def log_event(self, session_id: int | None, kind: str, **detail: Any) -> None:
+        with self.transaction():
+            self.db.execute("INSERT INTO events (session_id, time, kind, detail) VALUES (?, ?, ?, ?)",
+                            (session_id, now(), kind, json.dumps(detail, default=str)))
+
+    # ------------------------------------------------------------------ conditions
+
+    def condition_row(self, participant: int, attempt: int, condition: str) -> sqlite3.Row | None:
+        return self.db.execute("SELECT * FROM conditions WHERE participant = ? AND attempt = ? AND condition = ?",
+                               (participant, attempt, condition)).fetchone()
+
+    def begin_condition(self, participant: int, attempt: int, condition: str, position: int,
+                        method: str, space: str) -> None:
+        with self.transaction():
+            self.db.execute(
+                "INSERT OR IGNORE INTO conditions VALUES (?, ?, ?, ?, ?, ?, 'running', NULL, ?, NULL)",
+                (participant, attempt, condition, position, method, space, now()))
+
+    def finish_condition(self, participant: int, attempt: int, condition: str, stop_reason: str) -> None:
+        with self.transaction():
+            self.db.execute("UPDATE conditions SET status = 'completed', stop_reason = ?, ended = ? "
+                            "WHERE participant = ? AND attempt = ? AND condition = ?",
+                            (stop_reason, now(), participant, attempt, condition))
+
+    # ------------------------------------------------------------------ episodes and steps
+
+    def completed_episodes(self, participant: int, attempt: int, condition: str) -> list[sqlite3.Row]:
+        return self.db.execute(
+            "SELECT * FROM episodes WHERE participant = ? AND attempt = ? AND condition = ? "
+            "AND status = 'completed' ORDER BY episode", (participant, attempt, condition)).fetchall()
+
+    def begin_episode(self, key: EpisodeKey, seed: int, practice: bool, session_id: int) -> int:
+        """A new episode row; any earlier unfinished row of the same episode becomes 'interrupted'."""
+        with self.transaction():
+            self.db.execute(
+                "UPDATE episodes SET status = 'interrupted' WHERE participant = ? AND attempt = ? "
+                "AND condition = ? AND episode = ? AND status = 'running'",
+                (key.participant, key.attempt, key.condition, key.episode))
+            cur = self.db.execute(
+                "INSERT INTO episodes (participant, attempt, condition, episode, practice, seed, status, "
+                "session_id, started) VALUES (?, ?, ?, ?, ?, ?, 'running', ?, ?)",
+                (key.participant, key.attempt, key.condition, key.episode, int(practice), seed, session_id, now()))
+        return int(cur.lastrowid)
+
+    def mark_interrupted(self, episode_id: int, reason: str) -> None:
+        """An episode that will not finish (connection lost, Ctrl-C): kept, marked, run again later."""
+        self.flush_steps()
+        with self.transaction():
+            self.db.execute("UPDATE episodes SET status = 'interrupted', ended = ?, timing = ? "
+                            "WHERE id = ? AND status = 'running'",
+                            (now(), json.dumps({"interrupted": reason}), episode_id))
+
+    def add_step(self, episode_id: int, t: int, obs: np.ndarray, action: Any, feedback: np.ndarray | None,
+                 reward: float, demonstrated: bool, terminated: bool, truncated: bool, wall_time: float) -> None:
+        """Queue one step; queued steps are written at least every ``flush_seconds``."""
+        self._pending_steps.append((
+            episode_id, t, to_blob(obs), to_blob(action), None if feedback is None else to_blob(feedback, np.int8),
+            float(reward), int(demonstrated), int(terminated), int(truncated), wall_time))
+        if time.perf_counter() - self._last_flush >= self.flush_seconds:
+            self.flush_steps()
+
+    def flush_steps(self) -> None:
+        if self._pending_steps:
+            with self.transaction():
+                self._insert_steps()
+        self._last_flush = time.perf_counter()
+
+    def _insert_steps(self) -> None:
+        self.db.executemany("INSERT INTO steps VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", self._pending_steps)
+        self._pending_steps = []
+
+    def finish_episode(self, episode_id: int, *, episode_return: float, length: int, feedback_steps: int,
+                       terminated: bool, participant_stopped: bool, timing: dict[str, Any],
+                       evaluation: tuple[Sequence[int], Sequence[float]] | None) -> None:
+        """Commit the episode, its remaining steps and its evaluation in one transaction."""
+        with self.transaction():
+            self._insert_steps()
+            self.db.execute(
+                "UPDATE episodes SET status = 'completed', return = ?, length = ?, feedback_steps = ?, "
+                "terminated = ?, participant_stopped = ?, timing = ?, ended = ? WHERE id = ?",
+                (episode_return, length, feedback_steps, int(terminated), int(participant_stopped),
+                 json.dumps(timing), now(), episode_id))
+            if evaluation is not None:
+                seeds, returns = evaluation
+                self.db.execute("INSERT INTO evaluations VALUES (?, ?, ?, ?)",
+                                (episode_id, float(np.mean(returns)), json.dumps([float(r) for r in returns]),
+                                 json.dumps([int(s) for s in seeds])))
+        self._last_flush = time.perf_counter()
+
+    # ------------------------------------------------------------------ questionnaires
+
+    def questionnaire(self, participant: int, attempt: int, condition: str, instrument: str) -> sqlite3.Row | None:
+        return self.db.execute(
+            "SELECT * FROM questionnaires WHERE participant = ? AND attempt = ? AND condition = ? "
+            "AND instrument = ?", (participant, attempt, condition, instrument)).fetchone()
+
+    def save_questionnaire(self, participant: int, attempt: int, condition: str, instrument: str,
+                           scale: str, answers: dict[str, Any]) -> None:
+        """Store the raw answers; a second submission for the same condition is refused."""
+        try:
+            with self.transaction():
+                self.db.execute("INSERT INTO questionnaires VALUES (?, ?, ?, ?, ?, ?, ?)",
+                                (participant, attempt, condition, instrument, scale,
+                                 json.dumps(answers, sort_keys=True), now()))
+        except sqlite3.IntegrityError:
+            raise StoreError(f"participant {participant} already answered {instrument} for {condition}; "
+                             "answers are never overwritten") from None
+
+    # ------------------------------------------------------------------ checkpoints
+
+    def checkpoint_dir(self, participant: int, attempt: int) -> Path:
+        return self.data_dir / "checkpoints" / f"p{participant:03d}" / f"a{attempt}"
+
+    def checkpoint_path(self, participant: int, attempt: int, condition: str, episode: int) -> Path:
+        return self.checkpoint_dir(participant, attempt) / f"{condition}.ep{episode:03d}.pt"
+
+    def save_checkpoint(self, participant: int, attempt: int, condition: str, episode: int,
+                        state: dict[str, Any]) -> Path:
+        """Write the state after ``episode`` atomically: a reader sees the old file or the new one."""
+        path = self.checkpoint_path(participant, attempt, condition, episode)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        buffer = io.BytesIO()
+        torch.save(state, buffer)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        with open(tmp, "wb") as f:
+            f.write(buffer.getvalue())
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+        return path
+
+    def load_checkpoint(self, participant: int, attempt: int, condition: str, episode: int) -> dict[str, Any]:
+        path = self.checkpoint_path(participant, attempt, condition, episode)
+        if not path.exists():
+            raise StoreError(f"cannot resume: the checkpoint {path} after episode {episode + 1} is missing")
+        return torch.load(path, weights_only=False)
+
+    def prune_checkpoints(self, participant: int, attempt: int, condition: str, keep_episode: int) -> None:
+        """Remove this condition's checkpoints older than ``keep_episode`` (derived state)."""
+        for path in self.checkpoint_dir(participant, attempt).glob(f"{condition}.ep*.pt"):
+            if int(path.name.rsplit(".ep", 1)[1][:3]) < keep_episode:
+                path.unlink()
+
+    # ------------------------------------------------------------------ reading
+
+    def rows(self, sql: str, params: Sequence[Any] = ()) -> list[sqlite3.Row]:
+        return self.db.execute(sql, params).fetchall()
+
+
+def _statements() -> list[str]:
+    return [s.strip() for s in SCHEMA.split(";") if s.strip()]
+
+
+def open_readonly(data_dir: Path | str) -> sqlite3.Connection:
+    """A read-only connection to a study database (for status, export and analysis)."""
+    path = Path(data_dir) / DB_NAME
+    if not path.exists():
+        raise StoreError(f"no study data in {data_dir} (no {DB_NAME})")
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=60.0)
+    db.row_factory = sqlite3.Row
+    try:
+        db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"{path} is not a readable study database: {exc}") from None
+    return db
