@@ -274,6 +274,12 @@ class Store:
                 "INSERT OR IGNORE INTO conditions VALUES (?, ?, ?, ?, ?, ?, 'running', NULL, ?, NULL)",
                 (participant, attempt, condition, position, method, space, now()))
 
+    def set_stop_reason(self, participant: int, attempt: int, condition: str, stop_reason: str) -> None:
+        """Record at once that the participant ended the condition (the questionnaire may follow)."""
+        with self.transaction():
+            self.db.execute("UPDATE conditions SET stop_reason = ? WHERE participant = ? AND attempt = ? "
+                            "AND condition = ?", (stop_reason, participant, attempt, condition))
+
     def finish_condition(self, participant: int, attempt: int, condition: str, stop_reason: str) -> None:
         with self.transaction():
             self.db.execute("UPDATE conditions SET status = 'completed', stop_reason = ?, ended = ? "
@@ -328,7 +334,7 @@ class Store:
         self._pending_steps = []
 
     def finish_episode(self, episode_id: int, *, episode_return: float, length: int, feedback_steps: int,
-                       terminated: bool, participant_stopped: bool, timing: dict[str, Any],
+                       terminated: bool, participant_stopped: bool | None, timing: dict[str, Any],
                        evaluation: tuple[Sequence[int], Sequence[float]] | None) -> None:
         """Commit the episode, its remaining steps and its evaluation in one transaction."""
         with self.transaction():
@@ -336,7 +342,8 @@ class Store:
             self.db.execute(
                 "UPDATE episodes SET status = 'completed', return = ?, length = ?, feedback_steps = ?, "
                 "terminated = ?, participant_stopped = ?, timing = ?, ended = ? WHERE id = ?",
-                (episode_return, length, feedback_steps, int(terminated), int(participant_stopped),
+                (episode_return, length, feedback_steps, int(terminated),
+                 None if participant_stopped is None else int(participant_stopped),
                  json.dumps(timing), now(), episode_id))
             if evaluation is not None:
                 seeds, returns = evaluation
