@@ -1,0 +1,322 @@
+"""One participant through their conditions: the condition / episode / step loop.
+
+    practice (action-space teleoperation, not analysed)
+    for each condition in the participant's counterbalanced order:
+        agent = make_agent(method, task, seed); agent.prepare(env)   (or restore the checkpoint)
+        for each episode up to max_episodes, until the participant stops:
+            every step: h = participant.feedback(view); a = agent.act(s, h); s' = env.step(a)
+            agent.end_episode(); evaluate the policy alone; checkpoint; commit the episode
+            show the return; the participant goes on or stops
+        NASA-TLX
+The loop resumes where the store says it stopped: finished episodes are never run again, an
+unfinished one is marked interrupted and run again from its start, and the agent and (simulated)
+participant are restored from the checkpoint of the last finished episode.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import tips
+from study import design
+from study.participants import ConditionInfo, EpisodeSummary, Participant, QuestionnaireSpec, StepView
+from study.protocol import Condition, Protocol
+from study.store import PRACTICE, EpisodeKey, Store, StoreError
+from tips.agents import make_agent
+from tips.rollout import Evaluator
+from tips.tasks import Task
+from tips.teachers.tlx import ConditionExperience
+
+Progress = Callable[..., None]
+
+
+class StudyInterrupted(Exception):
+    """The run was stopped (Ctrl-C, a lost participant); the same command resumes it."""
+
+
+@dataclass
+class RunResult:
+    participant: int
+    attempt: int
+    completed: bool
+    conditions: list[str]
+
+
+def git_commit() -> str | None:
+    """The code's git commit, when the package runs from a checkout."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+                             text=True, timeout=5, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=Path(__file__).parent,
+                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+        return out.stdout.strip() + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def check_protocol(store: Store, protocol: Protocol, allow_change: bool) -> None:
+    """Refuse a protocol that differs from the one the stored data came from (unless allowed)."""
+    from study.protocol import protocol_diff
+
+    digest = protocol.hash()
+    versions = store.protocol_versions()
+    if store.has_data() and digest not in {v["hash"] for v in versions}:
+        import json
+
+        latest = json.loads(versions[-1]["canonical"]) if versions else {}
+        changed = protocol_diff(latest, protocol.canonical())
+        if not allow_change:
+            raise StoreError(
+                f"the protocol differs from the one this study's data were collected with "
+                f"(changed: {', '.join(changed) or 'text only'}); revert it, use another --data-dir, "
+                "or pass --allow-protocol-change to record the new version beside the old")
+    store.record_protocol(protocol.name, digest, protocol.source_text, protocol.canonical())
+
+
+class ParticipantRun:
+    """The state of one `run_participant` call; one method per level of the loop."""
+
+    def __init__(self, protocol: Protocol, participant_id: int, participant: Participant, store: Store,
+                 simulated: bool, max_episodes: int, progress: Progress | None) -> None:
+        self.protocol = protocol
+        self.pid = participant_id
+        self.participant = participant
+        self.store = store
+        self.simulated = simulated
+        self.max_episodes = max_episodes
+        self.progress = progress or (lambda *a, **k: None)
+        self.assignment = design.assign(protocol, participant_id)
+        self.task: Task = protocol.make_task(participant_id)
+        self.attempt = 0
+        self.session_id = 0
+        self.running_episode: int | None = None
+
+    # ---- conditions
+
+    def condition_info(self, condition: Condition | None, position: int) -> ConditionInfo:
+        task = self.task
+        if condition is None:  # practice: action-space teleoperation
+            method, space, cid = "teleop_action", "action", PRACTICE
+            label, instructions = "Practice", "Try the keys and get to know the task. These runs do not count."
+            count = self.protocol.episodes.practice
+        else:
+            method, space, cid = condition.method, condition.space, condition.id
+            label, instructions = condition.label, condition.instructions
+            count = self.max_episodes
+        return ConditionInfo(
+            participant=self.pid, task=task, condition=cid, method=method, space=space, label=label,
+            instructions=instructions, position=position, n_conditions=len(self.assignment.conditions),
+            max_episodes=count, practice=condition is None,
+            key_help=task.key_help_state if space == "state" else task.key_help_action,
+            keys=task.state_keys if space == "state" else task.action_keys,
+            hold_key=task.hold_key if space == "state" else None)
+
+    def run_condition(self, condition: Condition | None, position: int) -> None:
+        info = self.condition_info(condition, position)
+        cid = info.condition
+        row = self.store.condition_row(self.pid, self.attempt, cid)
+        if row is not None and row["status"] == "completed":
+            return
+        self.store.begin_condition(self.pid, self.attempt, cid, position, info.method, info.space)
+        seed = self.assignment.seed
+        agent = make_agent(info.method, self.task, design.agent_seed(seed, cid))
+        env = self.task.make_env(render_mode=self.participant.render_mode)
+        self.participant.begin_condition(info)
+        self.progress("condition", participant=self.pid, condition=cid, label=info.label, position=position)
+        done = self.store.completed_episodes(self.pid, self.attempt, cid)
+        if done:
+            state = self.store.load_checkpoint(self.pid, self.attempt, cid, len(done) - 1)
+            agent.load_state_dict(state["agent"])
+            self.participant.load_state_dict(state["participant"])
+        else:
+            agent.prepare(env)
+        evaluator = None
+        if agent.learns and not info.practice:
+            evaluator = Evaluator(self.task, design.evaluation_seeds(seed, self.protocol.episodes.evaluation_rollouts))
+        stop = row is not None and row["stop_reason"] == "participant"
+        if done and not stop and done[-1]["participant_stopped"] is None:  # died before the decision
+            stop = self.ask_to_continue(done[-1], info)
+        elif done:
+            stop = stop or bool(done[-1]["participant_stopped"])
+        k = len(done)
+        while not stop and k < info.max_episodes:
+            env_seed = (design.practice_seed if info.practice else design.episode_seed)(seed, k)
+            try:
+                row = self.run_episode(env, agent, info, k, env_seed, evaluator)
+            except _ConditionEnded:
+                self.running_episode = None
+                self.store.set_stop_reason(self.pid, self.attempt, cid, "participant")
+                stop = True
+                break
+            stop = self.ask_to_continue(row, info)
+            k += 1
+        env.close()
+        if evaluator is not None:
+            evaluator.close()
+        if condition is not None:
+            self.give_questionnaire(info)
+        self.store.finish_condition(self.pid, self.attempt, cid, "participant" if stop else "max_episodes")
+
+    def ask_to_continue(self, row: Any, info: ConditionInfo) -> bool:
+        """Show the episode's return; record and return whether the participant stops here."""
+        evaluation = self.store.rows("SELECT mean_return FROM evaluations WHERE episode_id = ?", (row["id"],))
+        summary = EpisodeSummary(
+            condition=info.condition, episode=row["episode"], practice=info.practice,
+            episode_return=row["return"], normalised_return=float(self.task.normalise_return(row["return"])),
+            length=row["length"], feedback_rate=row["feedback_steps"] / max(row["length"], 1),
+            evaluation=evaluation[0]["mean_return"] if evaluation else None,
+            episodes_left=info.max_episodes - row["episode"] - 1)
+        go_on = self.participant.end_episode(summary)
+        with self.store.transaction():
+            self.store.db.execute("UPDATE episodes SET participant_stopped = ? WHERE id = ?",
+                                  (int(not go_on), row["id"]))
+        self.progress("episode", participant=self.pid, condition=info.condition, episode=row["episode"],
+                      episode_return=row["return"], evaluation=summary.evaluation)
+        return not go_on
+
+    def give_questionnaire(self, info: ConditionInfo) -> None:
+        tlx = self.protocol.questionnaire.tlx
+        if self.store.questionnaire(self.pid, self.attempt, info.condition, "nasa_tlx") is not None:
+            return
+        from study.tlx import validate_answers
+
+        rows = self.store.completed_episodes(self.pid, self.attempt, info.condition)
+        evals = self.store.rows(
+            "SELECT v.mean_return FROM evaluations v JOIN episodes e ON e.id = v.episode_id WHERE e.participant = ? "
+            "AND e.attempt = ? AND e.condition = ? ORDER BY e.episode", (self.pid, self.attempt, info.condition))
+        if evals:
+            final = float(self.task.normalise_return(evals[-1]["mean_return"]))
+        elif rows:
+            final = float(self.task.normalise_return(np.mean([r["return"] for r in rows])))
+        else:  # ended during the first episode: nothing was achieved
+            final = 0.0
+        rates = [r["feedback_steps"] / max(r["length"], 1) for r in rows]
+        experience = ConditionExperience(
+            method=info.method, space=info.space, feedback_rate=float(np.mean(rates)) if rates else 0.0,
+            normalised_return=final, episodes=len(rows), max_episodes=info.max_episodes)
+        spec = QuestionnaireSpec("nasa_tlx", tlx.scale, tlx.pairwise, info.condition, info.label, experience)
+        answers = validate_answers(self.participant.questionnaire(spec), tlx.scale, tlx.pairwise)
+        self.store.save_questionnaire(self.pid, self.attempt, info.condition, "nasa_tlx", tlx.scale, answers)
+
+    # ---- episodes and steps
+
+    def run_episode(self, env: gym.Env, agent: Any, info: ConditionInfo, k: int, env_seed: int,
+                    evaluator: Evaluator | None) -> Any:
+        store, participant, task = self.store, self.participant, self.task
+        episode_id = store.begin_episode(EpisodeKey(self.pid, self.attempt, info.condition, k), env_seed,
+                                         info.practice, self.session_id)
+        self.running_episode = episode_id
+        participant.begin_episode(k, info.practice)
+        obs, _ = env.reset(seed=env_seed)
+        last_action = None
+        total, t, feedback_steps = 0.0, 0, 0
+        period = task.step_ms / 1000.0
+        starts: list[float] = []
+        next_tick = time.perf_counter()
+        terminated = truncated = ended = False
+        while not (terminated or truncated or ended):
+            if participant.realtime:
+                delay = next_tick - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                next_tick += period
+            start = time.perf_counter()
+            starts.append(start)
+            frame = env.render() if participant.render_mode else None
+            fb = participant.feedback(StepView(t, k, obs, task.phi(obs), last_action, frame))
+            if fb.end_condition:
+                store.mark_interrupted(episode_id, "participant ended the condition during the episode")
+                raise _ConditionEnded
+            action = agent.act(obs, fb)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            agent.observe(next_obs)
+            store.add_step(episode_id, t, obs, action, fb.h, reward, agent.last.demonstrated, terminated,
+                           truncated, time.time())
+            total += float(reward)
+            feedback_steps += int(fb.given)
+            obs, last_action, t = next_obs, action, t + 1
+            ended = fb.end_episode
+        agent.end_episode()
+        evaluation = None
+        if evaluator is not None:
+            evaluation = (evaluator.seeds, evaluator.returns(agent.policy).tolist())
+        timing = step_timing(starts, period) | participant.episode_timing()
+        store.save_checkpoint(self.pid, self.attempt, info.condition, k,
+                              {"agent": agent.state_dict(), "participant": participant.state_dict()})
+        store.finish_episode(episode_id, episode_return=total, length=t, feedback_steps=feedback_steps,
+                             terminated=bool(terminated), participant_stopped=None, timing=timing,
+                             evaluation=evaluation)
+        self.running_episode = None
+        store.prune_checkpoints(self.pid, self.attempt, info.condition, k)
+        return store.rows("SELECT * FROM episodes WHERE id = ?", (episode_id,))[0]
+
+
+class _ConditionEnded(Exception):
+    """The participant pressed "I'm done" in the middle of an episode."""
+
+
+def step_timing(starts: list[float], target: float) -> dict[str, float]:
+    """Achieved step period (mean) and p99 jitter |period - target|, in milliseconds."""
+    if len(starts) < 2:
+        return {}
+    periods = np.diff(starts)
+    return {"step_period_ms": float(periods.mean() * 1000),
+            "step_jitter_p99_ms": float(np.percentile(np.abs(periods - target), 99) * 1000)}
+
+
+def run_participant(protocol: Protocol, participant_id: int, participant: Participant, store: Store, *,
+                    simulated: bool, max_episodes: int | None = None, redo: bool = False,
+                    allow_protocol_change: bool = False, progress: Progress | None = None) -> RunResult:
+    """Run (or resume) one participant through their conditions; see the module docstring."""
+    lock = store.lock_participant(participant_id)
+    try:
+        check_protocol(store, protocol, allow_protocol_change)
+        run = ParticipantRun(protocol, participant_id, participant, store, simulated,
+                             max_episodes or protocol.episodes.max_per_condition, progress)
+        a = run.assignment
+        store.ensure_participant(participant_id, a.task, a.sequence_index, a.conditions, a.seed)
+        run.attempt = choose_attempt(store, participant_id, simulated, redo)
+        run.session_id = store.begin_session(participant_id, run.attempt, protocol.hash(), tips.__version__,
+                                             git_commit(), simulated, run.max_episodes)
+        try:
+            if protocol.episodes.practice:
+                run.run_condition(None, -1)
+            for position, cid in enumerate(a.conditions):
+                run.run_condition(protocol.condition(cid), position)
+        except BaseException as exc:
+            if run.running_episode is not None:
+                store.mark_interrupted(run.running_episode, type(exc).__name__)
+            store.end_session(run.session_id, "interrupted")
+            if isinstance(exc, (KeyboardInterrupt, StudyInterrupted)):
+                raise StudyInterrupted(f"participant {participant_id} stopped; run the same command to resume") \
+                    from None
+            raise
+        store.finish_attempt(participant_id, run.attempt)
+        store.end_session(run.session_id, "completed")
+        participant.end_study()
+        return RunResult(participant_id, run.attempt, True, list(a.conditions))
+    finally:
+        lock.release()
+
+
+def choose_attempt(store: Store, participant_id: int, simulated: bool, redo: bool) -> int:
+    """The attempt to continue, or a new one; a completed participant needs ``redo``."""
+    latest = store.latest_attempt(participant_id)
+    if latest is None or redo:
+        return store.new_attempt(participant_id, simulated)
+    if latest["status"] == "completed":
+        raise StoreError(f"participant {participant_id} has completed the study (attempt {latest['attempt']}); "
+                         "--redo runs a new attempt and keeps the old one")
+    if bool(latest["simulated"]) != simulated:
+        who = "a simulated participant" if latest["simulated"] else "a person"
+        raise StoreError(f"attempt {latest['attempt']} of participant {participant_id} was run by {who}; "
+                         "it cannot be continued the other way (--redo starts a new attempt)")
+    return int(latest["attempt"])

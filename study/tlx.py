@@ -1,0 +1,317 @@
+"""The NASA Task Load Index (NASA-TLX) [Hart and Staveland, 1988]: questions, validation, scoring.
+
+Questions. The six subscales carry the question texts of the thesis' Appendix B, word for word,
+so that a replication asks what the original study asked. They are the first sentences of Hart and
+Staveland's rating-scale definitions, slightly abridged (Physical Demand drops "pushing, pulling";
+the second sentences, e.g. "Was the task easy or demanding, ...?", are left out).
+
+Direction. Every rating is stored so that a higher value means more workload. For Performance the
+form runs from "Good" (left, 0) to "Poor" (right, max), the direction of the official NASA-TLX
+("Perfect ... Failure"), and the form says so (`Subscale.note`). The thesis' form ran the other way
+("Poor [0 .. 10] Good") and its Table 5.1 reports "1-Performance"; our normalised Performance value
+is that column directly, and no score ever flips a subscale.
+
+Scales. `SCALES["raw10"]` is the thesis' 0..10 in steps of 1; `SCALES["tlx100"]` the official
+21-point scale, 0..100 in steps of 5.
+
+Answers (`validate_answers`), as JSON::
+
+    {"ratings": {"mental": 7, ...all six...},
+     "weights_choices": {"mental|physical": "mental", ...all 15...} or None}
+
+A pair's key is its two ids joined by "|" in `SUBSCALES` order (`pair_key`), whatever side each
+was shown on; its value is the id the participant chose. A flat mapping, as an HTML form posts it
+(``{"mental": "7", ..., "mental|physical": "mental"}``), is accepted as well.
+
+Scores (the analysis computes them; the store keeps the raw answers):
+``normalised`` = (value - min) / (max - min) in [0, 1]; ``raw_tlx`` = 100 x the mean of the six
+normalised ratings ("Raw TLX", 0..100); ``weights`` = how often each subscale was chosen in the 15
+comparisons (sum 15); ``weighted_tlx`` = sum(weight x 100 x normalised) / 15 (0..100).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import numbers
+import re
+import reprlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+class TlxError(ValueError):
+    """Answers that are not a complete, valid NASA-TLX questionnaire.
+
+    ``problems`` maps each offending item (a subscale id, a pair key such as "mental|physical",
+    an unknown key, or "answers"/"ratings"/"weights_choices") to what is wrong and what is allowed.
+    """
+
+    def __init__(self, problems: Mapping[str, str]) -> None:
+        self.problems: dict[str, str] = dict(problems)
+        listed = "; ".join(f"{k}: {v}" for k, v in self.problems.items())
+        super().__init__(f"invalid NASA-TLX answers: {listed}")
+
+
+@dataclass(frozen=True)
+class Subscale:
+    """One NASA-TLX subscale as the form shows it: ``low_label`` at 0 (left), ``high_label`` at max."""
+
+    id: str
+    title: str
+    question: str
+    low_label: str
+    high_label: str
+    note: str = ""
+    """Shown with the question where the direction needs saying (Performance)."""
+
+
+SUBSCALES: tuple[Subscale, ...] = (
+    Subscale("mental", "Mental Demand",
+             "How much mental and perceptual activity was required (e.g., thinking, deciding, calculating, "
+             "remembering, looking, searching etc.)?", "Low", "High"),
+    Subscale("physical", "Physical Demand",
+             "How much physical activity was required (e.g., turning, controlling, activating etc.)?",
+             "Low", "High"),
+    Subscale("temporal", "Temporal Demand",
+             "How much time pressure did you feel due to the rate or pace at which the tasks or task "
+             "elements occurred?", "Low", "High"),
+    Subscale("performance", "Performance",
+             "How successful do you think you were in accomplishing the goals of the task set by the "
+             "experimenter (or yourself)?", "Good", "Poor",
+             note="Note the direction: the left end (0) means good performance, the right end poor "
+                  "performance. A higher value means you were less successful."),
+    Subscale("effort", "Effort",
+             "How hard did you have to work (mentally and physically) to accomplish your level of "
+             "performance?", "Low", "High"),
+    Subscale("frustration", "Frustration",
+             "How insecure, discouraged, irritated, stressed and annoyed versus secure, gratified, "
+             "content, relaxed and complacent did you feel during the task?", "Low", "High"),
+)
+SUBSCALE_IDS: tuple[str, ...] = tuple(s.id for s in SUBSCALES)
+BY_ID: dict[str, Subscale] = {s.id: s for s in SUBSCALES}
+
+PAIRS: tuple[tuple[str, str], ...] = tuple(itertools.combinations(SUBSCALE_IDS, 2))
+"""The 15 unordered pairs, each in `SUBSCALES` order."""
+
+PAIRWISE_INSTRUCTION = ("For each pair, choose the one that contributed more to the workload of the task "
+                        "you just did.")
+"""The sources-of-workload comparison, in our words (after the NASA-TLX manual's instruction)."""
+
+
+def pair_key(a: str, b: str) -> str:
+    """The canonical key of the pair {a, b}: "a|b" in `SUBSCALES` order."""
+    if a not in BY_ID or b not in BY_ID or a == b:
+        raise ValueError(f"not a pair of distinct subscales: {a!r}, {b!r}; "
+                         f"subscales: {', '.join(SUBSCALE_IDS)}")
+    return f"{a}|{b}" if SUBSCALE_IDS.index(a) < SUBSCALE_IDS.index(b) else f"{b}|{a}"
+
+
+PAIR_KEYS: tuple[str, ...] = tuple(pair_key(a, b) for a, b in PAIRS)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A rating scale: the integers min, min + step, ..., max."""
+
+    min: int
+    max: int
+    step: int
+
+    def grid(self) -> tuple[int, ...]:
+        return tuple(range(self.min, self.max + 1, self.step))
+
+    def describe(self) -> str:
+        return f"an integer from {self.min} to {self.max} in steps of {self.step}"
+
+
+SCALES: dict[str, Scale] = {"raw10": Scale(min=0, max=10, step=1), "tlx100": Scale(min=0, max=100, step=5)}
+
+
+def get_scale(scale: str | Scale) -> Scale:
+    """`SCALES[scale]` (a `Scale` passes through); an unknown name raises ValueError listing the names."""
+    if isinstance(scale, Scale):
+        return scale
+    if not isinstance(scale, str) or scale not in SCALES:
+        raise ValueError(f"unknown NASA-TLX scale {_show(scale)}; scales: {', '.join(SCALES)}")
+    return SCALES[scale]
+
+
+def pair_order(rng: np.random.Generator | int) -> list[tuple[str, str]]:
+    """The 15 pairs as (left, right), in a random order with random sides; seeded by ``rng``."""
+    rng = np.random.default_rng(rng)
+    flips = rng.random(len(PAIRS)) < 0.5
+    order = rng.permutation(len(PAIRS))
+    return [(PAIRS[i][1], PAIRS[i][0]) if flips[i] else PAIRS[i] for i in order]
+
+
+# ---------------------------------------------------------------------------------------- validation
+
+_repr = reprlib.Repr()
+_repr.maxstring = _repr.maxother = 40
+_INT_TEXT = re.compile(r"\s*[+-]?[0-9]{1,9}\s*")
+
+
+def _show(value: Any) -> str:
+    """A short, safe repr of anything a client may send."""
+    try:
+        return _repr.repr(value)
+    except Exception:  # a hostile __repr__
+        return f"<{type(value).__name__}>"
+
+
+def _name(key: Any) -> str:
+    """An item name for an error message: a key as sent, cut short."""
+    return key[:40] if isinstance(key, str) else _show(key)
+
+
+def _rating(value: Any, scale: Scale) -> tuple[int | None, str | None]:
+    """(the rating, None) or (None, what is wrong)."""
+    allowed = f"expected {scale.describe()}"
+    if isinstance(value, (bool, np.bool_)):
+        return None, f"{_show(value)} is not a number; {allowed}"
+    if isinstance(value, numbers.Integral):
+        v = int(value)
+    elif isinstance(value, (float, np.floating)):
+        if not math.isfinite(value) or not value.is_integer():
+            return None, f"{_show(value)} is not a whole number; {allowed}"
+        v = int(value)
+    elif isinstance(value, str):
+        if len(value) > 20 or not _INT_TEXT.fullmatch(value):
+            return None, f"{_show(value)} is not an integer; {allowed}"
+        v = int(value)
+    else:
+        return None, f"{_show(value)} ({type(value).__name__}) is not a number; {allowed}"
+    if not scale.min <= v <= scale.max:
+        return None, f"{_show(v)} is out of range; {allowed}"
+    if (v - scale.min) % scale.step:
+        return None, f"{v} is not on the scale; {allowed}"
+    return v, None
+
+
+def _check_ratings(ratings: Any, scale: Scale, problems: dict[str, str]) -> dict[str, int]:
+    if not isinstance(ratings, Mapping):
+        problems["ratings"] = f"{_show(ratings)} is not a mapping of subscale to rating"
+        return {}
+    out: dict[str, int] = {}
+    for key in ratings:
+        if key not in BY_ID:
+            problems[_name(key)] = f"unknown rating; subscales: {', '.join(SUBSCALE_IDS)}"
+    for sid in SUBSCALE_IDS:
+        if sid not in ratings:
+            problems[sid] = f"missing ({BY_ID[sid].title}); expected {scale.describe()}"
+            continue
+        v, problem = _rating(ratings[sid], scale)
+        if problem is not None:
+            problems[sid] = problem
+        else:
+            out[sid] = v
+    return out
+
+
+def _check_choices(choices: Any, problems: dict[str, str]) -> dict[str, str]:
+    if not isinstance(choices, Mapping):
+        problems["weights_choices"] = (f"{_show(choices)} is not a mapping of pair to choice; "
+                                       f"expected the 15 pairs {', '.join(PAIR_KEYS)}")
+        return {}
+    out: dict[str, str] = {}
+    for key in choices:
+        if key not in PAIR_KEYS:
+            problems[_name(key)] = _unknown_pair(key)
+    for key, (a, b) in zip(PAIR_KEYS, PAIRS, strict=True):
+        if key not in choices:
+            problems[key] = f"missing ({BY_ID[a].title} or {BY_ID[b].title}); expected {a!r} or {b!r}"
+            continue
+        v = choices[key]
+        if not isinstance(v, str) or v not in (a, b):
+            problems[key] = f"{_show(v)} is not one of the pair; expected {a!r} or {b!r}"
+        else:
+            out[key] = v
+    return out
+
+
+def _unknown_pair(key: Any) -> str:
+    if isinstance(key, str) and key.count("|") == 1:
+        a, b = key.split("|")
+        if a in BY_ID and b in BY_ID and a != b:
+            return f"unknown pair key; write it in standard order: {pair_key(a, b)!r}"
+    return f"unknown pair key; pairs: {', '.join(PAIR_KEYS)}"
+
+
+def validate_answers(answers: Mapping[str, Any], scale: str | Scale, pairwise: bool) -> dict[str, Any]:
+    """The cleaned answers ``{"ratings": {id: int}, "weights_choices": {pair key: id} or None}``.
+
+    Strict, for the server side: all six ratings on the scale's grid (ints; whole floats and integer
+    strings are converted; bools, fractions, other strings, out-of-range and off-grid values are
+    not), with ``pairwise`` all 15 pair choices, each one of its pair; unknown keys are refused, and
+    so are pair choices when ``pairwise`` is False. Raises `TlxError` naming every bad item.
+    """
+    grid = get_scale(scale)
+    problems: dict[str, str] = {}
+    if not isinstance(answers, Mapping):
+        raise TlxError({"answers": f"{_show(answers)} is not a mapping; expected "
+                                   "{'ratings': {...}, 'weights_choices': {...}}"})
+    if any(k in ("ratings", "weights_choices") for k in answers):
+        for key in answers:
+            if key not in ("ratings", "weights_choices"):
+                problems[_name(key)] = "unknown key; allowed: 'ratings', 'weights_choices'"
+        ratings = answers.get("ratings", {})  # missing: each rating is named as missing
+        choices = answers.get("weights_choices")
+    else:  # flat, as a form posts it
+        ratings = {k: v for k, v in answers.items() if k in BY_ID}
+        choices = {k: v for k, v in answers.items() if k in PAIR_KEYS}
+        for key in answers:
+            if key not in BY_ID and key not in PAIR_KEYS:
+                problems[_name(key)] = (_unknown_pair(key) if isinstance(key, str) and "|" in key else
+                                        f"unknown key; allowed: {', '.join(SUBSCALE_IDS)} and the pair keys")
+    cleaned_ratings = _check_ratings(ratings, grid, problems)
+    cleaned_choices: dict[str, str] | None = None
+    if pairwise:
+        cleaned_choices = _check_choices(choices if choices is not None else {}, problems)
+    elif choices is not None and not (isinstance(choices, Mapping) and len(choices) == 0):
+        problems["weights_choices"] = "pairwise comparisons were not asked; expected none"
+    if problems:
+        raise TlxError(problems)
+    return {"ratings": cleaned_ratings, "weights_choices": cleaned_choices}
+
+
+# ------------------------------------------------------------------------------------------- scoring
+
+def _valid_ratings(ratings: Mapping[str, Any], scale: Scale) -> dict[str, int]:
+    problems: dict[str, str] = {}
+    out = _check_ratings(ratings, scale, problems)
+    if problems:
+        raise TlxError(problems)
+    return out
+
+
+def normalised(ratings: Mapping[str, Any], scale: str | Scale) -> dict[str, float]:
+    """Each rating as (value - min) / (max - min) in [0, 1]; higher is more workload (Performance too)."""
+    s = get_scale(scale)
+    return {k: (v - s.min) / (s.max - s.min) for k, v in _valid_ratings(ratings, s).items()}
+
+
+def raw_tlx(ratings: Mapping[str, Any], scale: str | Scale) -> float:
+    """The Raw TLX, 0..100: 100 x the unweighted mean of the six normalised ratings."""
+    return 100.0 * sum(normalised(ratings, scale).values()) / len(SUBSCALE_IDS)
+
+
+def weights(choices: Mapping[str, Any]) -> dict[str, int]:
+    """How often each subscale was chosen in the 15 comparisons: {id: 0..5}, summing to 15."""
+    problems: dict[str, str] = {}
+    cleaned = _check_choices(choices, problems)
+    if problems:
+        raise TlxError(problems)
+    tally = dict.fromkeys(SUBSCALE_IDS, 0)
+    for chosen in cleaned.values():
+        tally[chosen] += 1
+    return tally
+
+
+def weighted_tlx(ratings: Mapping[str, Any], choices: Mapping[str, Any], scale: str | Scale) -> float:
+    """The weighted TLX, 0..100: sum(weight x 100 x normalised rating) / 15."""
+    norm = normalised(ratings, scale)
+    return sum(w * 100.0 * norm[k] for k, w in weights(choices).items()) / len(PAIRS)
