@@ -104,8 +104,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     protocol, data_dir = load(args)
     protocol.group_of(args.participant)
     if not args.simulated:
-        raise UsageError("human sessions need the browser interface, which is not built yet; "
-                         "use --simulated for a simulated participant")
+        return run_person(args, protocol, data_dir)
     import torch
 
     torch.set_num_threads(1)
@@ -128,6 +127,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     out.print(f"participant {result.participant} (attempt {result.attempt}) completed: "
               f"{' -> '.join(result.conditions)}; data in {data_dir}")
     return 0
+
+
+def run_person(args: argparse.Namespace, protocol, data_dir: Path) -> int:
+    """A person at the browser: the participant interface of `study.web`."""
+    try:
+        from study.web.server import run_in_browser
+    except ImportError:
+        raise UsageError("human sessions need the browser interface (study.web), which is not installed; "
+                         "use --simulated for a simulated participant") from None
+    return run_in_browser(args, protocol, data_dir)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -275,6 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--redo", action="store_true", help="run a completed participant again as a new attempt")
     p.add_argument("--allow-protocol-change", action="store_true",
                    help="run although the protocol changed; the new version is stored beside the old")
+    p.add_argument("--host", default="127.0.0.1", help="address of the participant's web page (default: loopback)")
+    p.add_argument("--port", type=int, default=0, help="port of the participant's web page (default: a free one)")
+    p.add_argument("--no-browser", action="store_true", help="print the URL but do not open a browser")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("simulate", help="run simulated participants in parallel (each resumable)")
@@ -307,7 +319,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="the counterbalancing assignment table")
     common(p)
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("analyze", help="the HTML report: performance, learning curves, baselines, TLX, statistics")
+    common(p)
+    p.add_argument("--out", help="report directory (default: reports/<study name>)")
+    p.add_argument("--skip-baselines", action="store_true", help="leave out BC* and GAIL*")
+    p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2)))
+    p.set_defaults(func=lambda a: _analysis_command("cmd_analyze", a))
+
+    p = sub.add_parser("figures", help="the paper figures only, in a style fit for a two-column paper")
+    common(p)
+    p.add_argument("--out", help="report directory (default: reports/<study name>)")
+    p.add_argument("--format", default="pdf,png,svg", help="comma-separated: pdf, png, svg")
+    p.set_defaults(func=lambda a: _analysis_command("cmd_figures", a))
     return parser
+
+
+def _analysis_command(name: str, args: argparse.Namespace) -> int:
+    try:
+        import analysis.cli as analysis_cli
+    except ImportError:
+        raise UsageError("the analysis package (analysis.cli) is not installed") from None
+    return getattr(analysis_cli, name)(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
