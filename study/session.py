@@ -81,6 +81,26 @@ def check_protocol(store: Store, protocol: Protocol, allow_change: bool) -> None
     store.record_protocol(protocol.name, digest, protocol.source_text, protocol.canonical())
 
 
+def condition_info(protocol: Protocol, participant: int, task: Task, condition: Condition | None, position: int,
+                   max_episodes: int) -> ConditionInfo:
+    """What the participant is told about a condition, or about the practice block (condition None)."""
+    if condition is None:  # practice: action-space teleoperation
+        method, space, cid = "teleop_action", "action", PRACTICE
+        label, instructions = "Practice", "Try the keys and get to know the task. These runs do not count."
+        count = protocol.episodes.practice
+    else:
+        method, space, cid = condition.method, condition.space, condition.id
+        label, instructions = condition.label, condition.instructions
+        count = max_episodes
+    return ConditionInfo(
+        participant=participant, task=task, condition=cid, method=method, space=space, label=label,
+        instructions=instructions, position=position, n_conditions=len(protocol.conditions),
+        max_episodes=count, practice=condition is None,
+        key_help=task.key_help_state if space == "state" else task.key_help_action,
+        keys=task.state_keys if space == "state" else task.action_keys,
+        hold_key=task.hold_key if space == "state" else None)
+
+
 class ParticipantRun:
     """The state of one `run_participant` call; one method per level of the loop."""
 
@@ -102,22 +122,7 @@ class ParticipantRun:
     # ---- conditions
 
     def condition_info(self, condition: Condition | None, position: int) -> ConditionInfo:
-        task = self.task
-        if condition is None:  # practice: action-space teleoperation
-            method, space, cid = "teleop_action", "action", PRACTICE
-            label, instructions = "Practice", "Try the keys and get to know the task. These runs do not count."
-            count = self.protocol.episodes.practice
-        else:
-            method, space, cid = condition.method, condition.space, condition.id
-            label, instructions = condition.label, condition.instructions
-            count = self.max_episodes
-        return ConditionInfo(
-            participant=self.pid, task=task, condition=cid, method=method, space=space, label=label,
-            instructions=instructions, position=position, n_conditions=len(self.assignment.conditions),
-            max_episodes=count, practice=condition is None,
-            key_help=task.key_help_state if space == "state" else task.key_help_action,
-            keys=task.state_keys if space == "state" else task.action_keys,
-            hold_key=task.hold_key if space == "state" else None)
+        return condition_info(self.protocol, self.pid, self.task, condition, position, self.max_episodes)
 
     def run_condition(self, condition: Condition | None, position: int) -> None:
         info = self.condition_info(condition, position)
