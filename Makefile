@@ -26,7 +26,8 @@ lint: venv
 	$(VENV)/bin/ruff check .
 
 demo: venv
-	$(PY) benchmarks/learning.py --quick
+	$(VENV)/bin/study simulate --protocol protocols/demo.yaml
+	$(VENV)/bin/study status --protocol protocols/demo.yaml
 
 benchmarks: venv
 	$(PY) benchmarks/latency.py
