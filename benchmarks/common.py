@@ -1,13 +1,25 @@
-"""Shared bits of the benchmark scripts: thread settings, tables, JSON output."""
+"""Shared bits of the benchmark scripts: import order, thread settings, tables, JSON output.
+
+Import this first in every script. ``benchmarks/study.py`` has the name of the `study` package,
+and a script's own folder comes first on ``sys.path``: so the package is imported here with this
+folder off the path, and the folder is put back at the end.
+"""
 
 from __future__ import annotations
 
 import json
 import os
 import platform
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+import study  # noqa: E402, F401  (the package, not benchmarks/study.py)
+
+sys.path.append(str(_HERE))
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")

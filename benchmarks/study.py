@@ -21,24 +21,17 @@ import tempfile
 import time
 from pathlib import Path
 
-# This file's name would shadow the `study` package: import the packages with this folder off the
-# path, then put it back for `common`.
-_HERE = Path(__file__).resolve().parent
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+import common  # first: it sets up the import path
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from study import design  # noqa: E402
-from study.cli import simulated_participant  # noqa: E402
-from study.participants import EpisodeSummary, StepView  # noqa: E402
-from study.protocol import load_protocol  # noqa: E402
-from study.session import condition_info  # noqa: E402
-from study.store import PRACTICE, open_readonly  # noqa: E402
-from tips.agents import make_agent  # noqa: E402
-from tips.rollout import Evaluator  # noqa: E402
-
-sys.path.append(str(_HERE))
-import common  # noqa: E402
+from study import design
+from study.cli import simulated_participant
+from study.participants import EpisodeSummary, StepView
+from study.protocol import load_protocol
+from study.session import condition_info
+from study.store import PRACTICE, open_readonly
+from tips.agents import make_agent
+from tips.rollout import Evaluator
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = 1.15
