@@ -15,6 +15,7 @@ participant are restored from the checkpoint of the last finished episode.
 
 from __future__ import annotations
 
+import io
 import subprocess
 import time
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 
 import tips
 from study import design
@@ -40,6 +42,14 @@ Progress = Callable[..., None]
 
 class StudyInterrupted(Exception):
     """The run was stopped (Ctrl-C, a lost participant); the same command resumes it."""
+
+
+class EpisodeRestart(Exception):
+    """Raised by `Participant.feedback` when the episode cannot go on (the browser lost its connection).
+
+    The episode is marked interrupted and run again from its start with the same seed, the agent and
+    participant restored to their state before it, so the data equal an uninterrupted run's.
+    """
 
 
 @dataclass
@@ -143,6 +153,9 @@ class ParticipantRun:
             self.participant.load_state_dict(state["participant"])
         else:
             agent.prepare(env)
+        # what a restart of the first episode goes back to (later episodes go back to their checkpoint)
+        initial = None if done else _serialise({"agent": agent.state_dict(),
+                                                "participant": self.participant.state_dict()})
         evaluator = None
         if agent.learns and not info.practice:
             evaluator = Evaluator(self.task, design.evaluation_seeds(seed, self.protocol.episodes.evaluation_rollouts))
@@ -161,6 +174,12 @@ class ParticipantRun:
                 self.store.set_stop_reason(self.pid, self.attempt, cid, "participant")
                 stop = True
                 break
+            except EpisodeRestart as exc:
+                self.store.mark_interrupted(self.running_episode, f"restarted: {exc}")
+                self.running_episode = None
+                self.restore(agent, cid, k, initial)
+                self.progress("restart", participant=self.pid, condition=cid, episode=k, reason=str(exc))
+                continue
             stop = self.ask_to_continue(row, info)
             k += 1
         env.close()
@@ -169,6 +188,15 @@ class ParticipantRun:
         if condition is not None:
             self.give_questionnaire(info)
         self.store.finish_condition(self.pid, self.attempt, cid, "participant" if stop else "max_episodes")
+
+    def restore(self, agent: Any, cid: str, k: int, initial: bytes | None) -> None:
+        """Agent and participant as they were before episode ``k`` (its checkpoint, or the prepared state)."""
+        if k > 0:
+            state = self.store.load_checkpoint(self.pid, self.attempt, cid, k - 1)
+        else:
+            state = torch.load(io.BytesIO(initial), weights_only=False)
+        agent.load_state_dict(state["agent"])
+        self.participant.load_state_dict(state["participant"])
 
     def ask_to_continue(self, row: Any, info: ConditionInfo) -> bool:
         """Show the episode's return; record and return whether the participant stops here."""
@@ -266,6 +294,13 @@ class ParticipantRun:
 
 class _ConditionEnded(Exception):
     """The participant pressed "I'm done" in the middle of an episode."""
+
+
+def _serialise(state: dict[str, Any]) -> bytes:
+    """A deep, detached copy of a state dict (as a checkpoint would store it)."""
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    return buffer.getvalue()
 
 
 def step_timing(starts: list[float], target: float) -> dict[str, float]:

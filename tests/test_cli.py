@@ -229,9 +229,7 @@ def test_a_changed_protocol_is_refused_until_allowed(tiny_study: tuple[Path, Pat
     assert len(versions) == 2 and "evaluation_rollouts: 3" in versions["text"].iloc[1]
 
 
-def test_human_sessions_say_they_need_the_browser(tmp_path: Path) -> None:
-    result = study("run", "--participant", "1", "--protocol", str(DEMO), "--data-dir", str(tmp_path), check=False)
-    assert result.returncode == 2 and "browser" in result.stderr
+def test_an_unknown_participant_is_refused(tmp_path: Path) -> None:
     unknown = study("run", "--participant", "99", "--simulated", "--protocol", str(DEMO), "--data-dir",
                     str(tmp_path), check=False)
     assert unknown.returncode == 2 and "99" in unknown.stderr and "Traceback" not in unknown.stderr

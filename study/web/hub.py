@@ -1,0 +1,231 @@
+"""Where the websocket handler (the server's asyncio thread) and the session loop (the main thread) meet.
+
+The session thread shows pages (`Hub.show`), sends frames (`Hub.send_frame`, dropped rather than queued
+when the browser falls behind) and blocks for the participant's answers (`Hub.wait`). The websocket
+handler attaches connections (the newest wins and gets the current page at once), and hands over
+every message after `parse_client_message` has checked it; anything malformed is logged and ignored.
+Keys held are kept as one ``(event id, keys)`` tuple, so the session reads them in a single step.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import math
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from study.session import StudyInterrupted
+
+log = logging.getLogger("study.web")
+
+MAX_MESSAGE = 32_768  # characters; a full TLX submission is ~1 KB
+MAX_KEYS = 16
+MAX_SAMPLES = 64
+MAX_PENDING_FRAMES = 4  # more waiting to be sent: the browser is behind, drop the new frame
+ACTIONS = frozenset({"continue", "start", "next", "done"})
+REPORTS = frozenset({"latency", "frames"})  # the page's measurements: key event -> frame shown; frame arrivals
+WAIT_POLL_S = 0.2
+LOGGED_PER_CONNECTION = 10
+
+
+class ClientMessageError(ValueError):
+    """A message from the browser that is not one the interface sends."""
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def parse_client_message(text: str) -> dict[str, Any]:
+    """The checked message; `ClientMessageError` saying what is wrong otherwise."""
+    if len(text) > MAX_MESSAGE:
+        raise ClientMessageError(f"message of {len(text)} characters (at most {MAX_MESSAGE})")
+    try:
+        msg = json.loads(text)
+    except ValueError:
+        raise ClientMessageError("not JSON") from None
+    if not isinstance(msg, dict):
+        raise ClientMessageError("not a JSON object")
+    kind = msg.get("type")
+    if kind == "keys":
+        eid, keys = msg.get("id"), msg.get("keys")
+        if not _is_int(eid) or eid < 0:
+            raise ClientMessageError("keys: 'id' must be an integer >= 0")
+        if not isinstance(keys, list) or len(keys) > MAX_KEYS or \
+                not all(isinstance(k, str) and 0 < len(k) <= 24 for k in keys):
+            raise ClientMessageError(f"keys: 'keys' must be a list of at most {MAX_KEYS} key names")
+        return {"type": "keys", "id": eid, "keys": frozenset(keys)}
+    if kind in ("action", "tlx"):
+        seq = msg.get("seq")
+        if not _is_int(seq):
+            raise ClientMessageError(f"{kind}: 'seq' must be an integer")
+        if kind == "action":
+            if msg.get("action") not in ACTIONS:
+                raise ClientMessageError(f"action: 'action' must be one of {', '.join(sorted(ACTIONS))}")
+            return {"type": "action", "seq": seq, "action": msg["action"]}
+        return {"type": "tlx", "seq": seq, "answers": msg.get("answers")}
+    if kind in REPORTS:
+        run, samples = msg.get("run"), msg.get("samples")
+        if not isinstance(run, str) or len(run) > 32:
+            raise ClientMessageError(f"{kind}: 'run' must be a short string")
+        if not isinstance(samples, list) or len(samples) > MAX_SAMPLES or not all(
+                isinstance(s, (int, float)) and not isinstance(s, bool) and math.isfinite(s) and 0 <= s <= 60_000
+                for s in samples):
+            raise ClientMessageError(f"{kind}: 'samples' must be at most {MAX_SAMPLES} times in ms")
+        return {"type": kind, "run": run, "samples": [float(s) for s in samples]}
+    raise ClientMessageError(f"unknown message type {str(kind)[:20]!r}")
+
+
+@dataclass(eq=False)
+class Connection:
+    """One browser tab's websocket: what is waiting to be sent to it."""
+
+    ws: Any
+    outbox: asyncio.Queue
+    number: int
+    ignored: int = 0
+    closed: bool = False
+
+
+@dataclass
+class Hub:
+    """Shared state of the interface; see the module docstring for who calls what."""
+
+    notify: Callable[[str], None] = lambda text: None
+    loop: asyncio.AbstractEventLoop | None = None
+    generation: int = 0  # changes whenever a connection comes or goes
+    keys: tuple[int, frozenset[str]] = (0, frozenset())
+    end_request: int | None = None  # seq of the episode page on which "I'm done" was pressed
+    stopped: threading.Event = field(default_factory=threading.Event)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+    _conn: Connection | None = None
+    _connections: int = 0
+    _page: dict[str, Any] | None = None
+    _seq: int = 0
+    _inbox: queue.Queue = field(default_factory=queue.Queue)
+    _reports: dict[tuple[str, str], list[float]] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ the session thread
+
+    @property
+    def connected(self) -> bool:
+        return self._conn is not None
+
+    def show(self, page: dict[str, Any]) -> int:
+        """Make ``page`` the current page (sent now, and again to any browser that connects); its seq."""
+        with self._lock:
+            self._seq += 1
+            self._page = {"type": "page", **page, "seq": self._seq}
+            self.end_request = None
+            text = json.dumps(self._page)
+            self._post(self._conn, text)
+            return self._seq
+
+    def send(self, message: dict[str, Any]) -> None:
+        """A message for the browser that is connected now (not kept for later ones)."""
+        with self._lock:
+            self._post(self._conn, json.dumps(message))
+
+    def send_frame(self, data: bytes) -> bool:
+        """Send one frame, unless no browser is connected or it is behind; whether it was queued."""
+        conn = self._conn
+        if conn is None or conn.outbox.qsize() >= MAX_PENDING_FRAMES:
+            return False
+        self._post(conn, data)
+        return True
+
+    def wait(self, seq: int, types: frozenset[str]) -> dict[str, Any]:
+        """Block until the participant answers page ``seq`` with a message of one of ``types``."""
+        while True:
+            if self.stopped.is_set():
+                raise StudyInterrupted("the participant's web server stopped")
+            try:
+                msg = self._inbox.get(timeout=WAIT_POLL_S)
+            except queue.Empty:
+                continue
+            if msg["seq"] == seq and msg["type"] in types:
+                return msg
+
+    def take_reports(self, kind: str, run: str) -> list[float]:
+        """The samples of ``kind`` ("latency", "frames") the browser reported for episode run ``run`` (removed)."""
+        with self._lock:
+            return self._reports.pop((kind, run), [])
+
+    def flush(self, timeout: float = 2.0) -> None:
+        """Wait (at most ``timeout``) until everything queued for the browser is sent."""
+        deadline = time.monotonic() + timeout
+        while self._conn is not None and self._conn.outbox.qsize() and time.monotonic() < deadline:
+            time.sleep(0.02)
+
+    def _post(self, conn: Connection | None, item: str | bytes | None) -> None:
+        if conn is not None and self.loop is not None and not self.loop.is_closed():
+            with contextlib.suppress(RuntimeError):  # the loop closed meanwhile: the server is stopping
+                self.loop.call_soon_threadsafe(conn.outbox.put_nowait, item)
+
+    # ------------------------------------------------------------------ the websocket handler (asyncio)
+
+    def attach(self, ws: Any) -> Connection:
+        """A new connection becomes the participant's; an older one is told and closed."""
+        with self._lock:
+            self._connections += 1
+            conn = Connection(ws, asyncio.Queue(), self._connections)
+            old, self._conn = self._conn, conn
+            self.generation += 1
+            self.keys = (0, frozenset())  # a new page numbers its key events from 1
+            if self._page is not None:
+                conn.outbox.put_nowait(json.dumps(self._page))
+        if old is not None:
+            old.closed = True
+            old.outbox.put_nowait(json.dumps({"type": "replaced"}))
+            old.outbox.put_nowait(None)
+        self.notify(f"participant's browser connected (connection {conn.number})")
+        return conn
+
+    def detach(self, conn: Connection) -> None:
+        with self._lock:
+            conn.closed = True
+            if self._conn is not conn:
+                return
+            self._conn = None
+            self.generation += 1
+            self.keys = (0, frozenset())
+        self.notify(f"participant's browser disconnected (connection {conn.number})")
+
+    def receive(self, conn: Connection, text: str) -> None:
+        """One text message from a browser: checked, then acted on or ignored."""
+        try:
+            msg = parse_client_message(text)
+        except ClientMessageError as exc:
+            self.ignore(conn, str(exc))
+            return
+        with self._lock:
+            if conn is not self._conn:
+                return
+            kind = msg["type"]
+            if kind == "keys":
+                if msg["id"] > self.keys[0]:
+                    self.keys = (msg["id"], msg["keys"])
+            elif kind in REPORTS:
+                samples = self._reports.setdefault((kind, msg["run"]), [])
+                if len(samples) < 100_000:
+                    samples.extend(msg["samples"])
+            elif self._page is None or msg["seq"] != self._seq:
+                pass  # an answer to a page that is gone (a double click, a slow network)
+            elif self._page["page"] == "episode":
+                if msg["type"] == "action" and msg["action"] == "done":
+                    self.end_request = msg["seq"]
+            else:
+                self._inbox.put(msg)
+
+    def ignore(self, conn: Connection, reason: str) -> None:
+        """Log a message that was not acted on (the first few per connection, then every 100th)."""
+        conn.ignored += 1
+        if conn.ignored <= LOGGED_PER_CONNECTION or conn.ignored % 100 == 0:
+            log.warning("ignored a message from connection %d (%d so far): %s", conn.number, conn.ignored, reason)
