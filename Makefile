@@ -25,9 +25,12 @@ test: venv
 lint: venv
 	$(VENV)/bin/ruff check .
 
+# The main job on embedded defaults: simulate every participant of the demo study, then analyse
+# it; the last line printed is the report's path. Simulated participants resume, so a second
+# `make demo` only re-analyses (the baselines come from the report's cache).
 demo: venv
 	$(VENV)/bin/study simulate --protocol protocols/demo.yaml
-	$(VENV)/bin/study status --protocol protocols/demo.yaml
+	$(VENV)/bin/study analyze --protocol protocols/demo.yaml
 
 benchmarks: venv
 	$(PY) benchmarks/latency.py

@@ -20,13 +20,11 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from study.errors import UsageError
+
 DEFAULT_PROTOCOL = Path("protocols/demo.yaml")
 console = Console(stderr=True)
 out = Console()
-
-
-class UsageError(Exception):
-    """A mistake in how the command was called."""
 
 
 # ---------------------------------------------------------------------------- helpers

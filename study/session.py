@@ -281,7 +281,8 @@ class ParticipantRun:
         evaluation = None
         if evaluator is not None:
             evaluation = (evaluator.seeds, evaluator.returns(agent.policy).tolist())
-        timing = step_timing(starts, period) | participant.episode_timing()
+        # a simulated participant is not paced: its step times say nothing about the clock
+        timing = (step_timing(starts, period) if participant.realtime else {}) | participant.episode_timing()
         store.save_checkpoint(self.pid, self.attempt, info.condition, k,
                               {"agent": agent.state_dict(), "participant": participant.state_dict()})
         store.finish_episode(episode_id, episode_return=total, length=t, feedback_steps=feedback_steps,

@@ -1,0 +1,140 @@
+"""The store as the analysis sees it: tidy read-only frames of the latest attempts, and the protocol.
+
+`load_study` reads through `study.tables.load_tables` (a read-only SQLite connection; nothing is
+ever written into the store) and keeps, per participant, only the latest attempt; practice
+episodes are dropped. The protocol is the stored version that the latest session used: the file
+given on the command line only says where the data are and which study is meant; if it differs
+from the stored version, or if the sessions used several versions, `StudyData.warnings` says so.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from study.protocol import Protocol, ProtocolError, parse_protocol
+from study.store import PRACTICE, StoreError
+from study.tables import load_tables, questionnaire_long
+
+ATTEMPT_TABLES = ("conditions", "episodes", "evaluations", "questionnaires", "steps", "sessions")
+
+
+@dataclass
+class StudyData:
+    """Everything the analysis reads, keyed by (participant, attempt, condition, episode)."""
+
+    protocol: Protocol
+    data_dir: Path
+    participants: pd.DataFrame
+    attempts: pd.DataFrame  # the latest attempt of each participant
+    sessions: pd.DataFrame  # sessions of the latest attempts
+    all_sessions: pd.DataFrame  # every session (dates, code versions, protocol versions)
+    conditions: pd.DataFrame  # practice dropped
+    episodes: pd.DataFrame  # completed, practice dropped
+    evaluations: pd.DataFrame
+    questionnaires: pd.DataFrame
+    tlx_long: pd.DataFrame  # one row per rating
+    protocol_versions: pd.DataFrame  # hash, name, first_used, sessions (count)
+    steps: pd.DataFrame | None = None  # only when asked for (large)
+    warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """The latest-attempt frames under `study.tables.load_tables`' names (for the baselines)."""
+        out = {"participants": self.participants, "attempts": self.attempts, "sessions": self.sessions,
+               "conditions": self.conditions, "episodes": self.episodes, "evaluations": self.evaluations,
+               "questionnaires": self.questionnaires}
+        if self.steps is not None:
+            out["steps"] = self.steps
+        return out
+
+
+def load_study(data_dir: Path | str, protocol: Protocol | None = None, include_steps: bool = False) -> StudyData:
+    """Read a study's store; StoreError (one clear sentence) for a missing, corrupted or empty store.
+
+    ``protocol`` is the one the caller named (its hash is compared with the stored versions).
+    """
+    data_dir = Path(data_dir)
+    try:
+        raw = load_tables(data_dir, include_steps=include_steps)
+    except (sqlite3.DatabaseError, pd.errors.DatabaseError) as exc:
+        raise StoreError(f"{data_dir / 'study.db'} cannot be read as a study database: {exc}") from None
+    versions = raw["protocol_versions"]
+    if raw["episodes"].empty or versions.empty:
+        raise StoreError(f"the study store in {data_dir} holds no completed episodes yet; "
+                         "run participants first (study run / study simulate)")
+    warnings: list[str] = []
+    chosen = _protocol_of_latest_session(raw["sessions"], versions)
+    try:
+        used = parse_protocol(str(versions.set_index("hash").loc[chosen, "text"]), f"stored protocol {chosen[:12]}")
+    except ProtocolError as exc:
+        if protocol is None:
+            raise StoreError(f"the protocol stored with the data no longer validates: {exc}") from None
+        warnings.append(f"the protocol stored with the data ({chosen[:12]}) no longer validates with this code "
+                        f"({exc}); the analysis uses the protocol file {protocol.source_path} instead")
+        used = protocol
+    if protocol is not None and protocol.hash() != chosen and used is not protocol:
+        warnings.append(f"the protocol file {protocol.source_path} (hash {protocol.hash()[:12]}) differs from the "
+                        f"version the latest sessions used ({chosen[:12]}); the analysis uses the stored version")
+    counts = raw["sessions"].groupby("protocol_hash").size()
+    versions = versions.drop(columns=["text"]).assign(sessions=versions["hash"].map(counts).fillna(0).astype(int))
+    if (versions["sessions"] > 0).sum() > 1:
+        listing = "; ".join(f"{r.hash[:12]} ({r.sessions} sessions, first used {r.first_used[:10]})"
+                            for r in versions.itertuples() if r.sessions > 0)
+        warnings.append(f"the sessions used {int((versions['sessions'] > 0).sum())} protocol versions: {listing}. "
+                        f"The analysis uses {chosen[:12]}, the version of the latest session")
+
+    latest = raw["attempts"].sort_values("attempt").groupby("participant").tail(1)
+    notes = ["Only each participant's latest attempt is analysed."]
+    earlier = raw["attempts"].groupby("participant").size()
+    redone = sorted(int(p) for p in earlier[earlier > 1].index)
+    if redone:
+        notes[0] += (f" Participants {', '.join(map(str, redone))} have earlier attempts, which are left out "
+                     "(they stay in the store).")
+    keep = latest[["participant", "attempt"]]
+    frames = {name: _latest(raw[name], keep) for name in ATTEMPT_TABLES if name in raw}
+    conditions = frames["conditions"].query("condition != @PRACTICE").reset_index(drop=True)
+    episodes = frames["episodes"].query("practice == 0 and condition != @PRACTICE").reset_index(drop=True)
+    stray = sorted(set(raw["participants"]["participant"]) - set(used.participant_ids()))
+    if stray:
+        warnings.append(f"participants {', '.join(map(str, stray))} have data but are not in the protocol; "
+                        "they are left out")
+        episodes = episodes[~episodes["participant"].isin(stray)].reset_index(drop=True)
+        conditions = conditions[~conditions["participant"].isin(stray)].reset_index(drop=True)
+    known = {c.id for c in used.conditions}
+    unknown = sorted(set(conditions["condition"]) - known)
+    if unknown:
+        warnings.append(f"conditions {', '.join(unknown)} are in the data but not in the protocol; left out")
+        conditions = conditions[conditions["condition"].isin(known)].reset_index(drop=True)
+        episodes = episodes[episodes["condition"].isin(known)].reset_index(drop=True)
+    questionnaires = frames["questionnaires"]
+    questionnaires = questionnaires[questionnaires["condition"].isin(known)].reset_index(drop=True)
+    steps = frames.get("steps")
+    if steps is not None:
+        steps = steps[steps["condition"] != PRACTICE].reset_index(drop=True)
+    return StudyData(
+        protocol=used, data_dir=data_dir, participants=raw["participants"], attempts=latest.reset_index(drop=True),
+        sessions=frames["sessions"], all_sessions=raw["sessions"], conditions=conditions, episodes=episodes,
+        evaluations=frames["evaluations"].query("condition != @PRACTICE").reset_index(drop=True),
+        questionnaires=questionnaires,
+        tlx_long=questionnaire_long(questionnaires) if len(questionnaires) else _empty_tlx(),
+        protocol_versions=versions, steps=steps, warnings=warnings, notes=notes)
+
+
+def _protocol_of_latest_session(sessions: pd.DataFrame, versions: pd.DataFrame) -> str:
+    if sessions.empty:
+        return str(versions["hash"].iloc[-1])
+    latest = sessions.sort_values(["started", "id"]).iloc[-1]
+    return str(latest["protocol_hash"])
+
+
+def _latest(frame: pd.DataFrame, keep: pd.DataFrame) -> pd.DataFrame:
+    return frame.merge(keep, on=["participant", "attempt"], how="inner").reset_index(drop=True)
+
+
+def _empty_tlx() -> pd.DataFrame:
+    return pd.DataFrame(columns=["participant", "attempt", "condition", "instrument", "scale", "item", "value"])
+

@@ -1,0 +1,280 @@
+"""Per-episode, per-condition and per-participant measures, as tidy frames.
+
+Conventions. Returns are normalised per task from its return range (0 = the range's minimum,
+1 = its maximum; not clipped, so a Reacher return below the range is below 0). "Performance" of a
+condition is, for teleoperation, the mean normalised return of its episodes (what the participant
+achieved), and for a learning method (TIPS, D-COACH), the normalised evaluation return of the
+final policy (the evaluation after the last episode). The feedback rate of an episode is the share
+of its steps with feedback. NASA-TLX subscales are normalised to [0, 1] with higher = more
+workload; Performance is stored as failure, so its normalised value is Table 5.1's "1-Performance".
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+
+import numpy as np
+import pandas as pd
+
+from analysis.load import StudyData
+from study import tlx as tlx_scoring
+from study.protocol import Protocol
+
+LEARNING_METHODS = ("tips", "dcoach")
+TELEOP_METHODS = ("teleop_action", "teleop_state")
+BASELINE_METHODS = ("bc", "gail")
+METHOD_ORDER = ("teleop_action", "teleop_state", "bc", "gail", "dcoach", "tips")
+METHOD_NAMES = {"teleop_action": "Teleoperation (A)", "teleop_state": "Teleoperation (S)", "bc": "BC*",
+                "gail": "GAIL*", "dcoach": "D-COACH (A)", "tips": "TIPS (S)"}
+SUBSCALE_TITLES = {s.id: s.title for s in tlx_scoring.SUBSCALES} | {"performance": "1-Performance"}
+TLX_COLUMNS = [*tlx_scoring.SUBSCALE_IDS, "raw_tlx", "weighted_tlx"]
+
+
+def series_names(protocol: Protocol) -> dict[str, str]:
+    """Display name per condition id (and per baseline): the method's name, the id added when a method repeats."""
+    methods = [c.method for c in protocol.conditions]
+    names = {c.id: METHOD_NAMES[c.method] + (f" [{c.id}]" if methods.count(c.method) > 1 else "")
+             for c in protocol.conditions}
+    return names | {m: METHOD_NAMES[m] for m in BASELINE_METHODS}
+
+
+def series_method(protocol: Protocol) -> dict[str, str]:
+    """Method per condition id (baselines map to themselves)."""
+    return {c.id: c.method for c in protocol.conditions} | {m: m for m in BASELINE_METHODS}
+
+
+def series_order(protocol: Protocol, series: Iterable[str]) -> list[str]:
+    """Conditions and baselines in the order of Figure 5.1: teleoperation, BC*, GAIL*, D-COACH, TIPS."""
+    method = series_method(protocol)
+    ids = [c.id for c in protocol.conditions]
+    rank = {s: (METHOD_ORDER.index(method[s]) if method.get(s) in METHOD_ORDER else 99,
+                ids.index(s) if s in ids else 0) for s in series}
+    return sorted(set(series), key=lambda s: rank[s])
+
+
+def task_order(protocol: Protocol) -> list[str]:
+    """The tasks in the protocol's order (each once)."""
+    return list(dict.fromkeys(g.task for g in protocol.tasks))
+
+
+def _task_of(protocol: Protocol) -> dict[int, str]:
+    return {p: protocol.group_of(p).task for p in protocol.participant_ids()}
+
+
+def _normaliser(protocol: Protocol):
+    tasks = {p: protocol.make_task(p) for p in protocol.participant_ids()}
+
+    def normalise(participants: pd.Series, returns: pd.Series) -> np.ndarray:
+        out = np.full(len(returns), np.nan)
+        for i, (p, r) in enumerate(zip(participants, returns, strict=True)):
+            if p in tasks and pd.notna(r):
+                out[i] = float(tasks[p].normalise_return(r))
+        return out
+
+    return normalise
+
+
+def episode_metrics(data: StudyData) -> pd.DataFrame:
+    """One row per completed (non-practice) episode: participant, task, condition, method, space,
+    position, episode (1-based), return, normalised_return, length, feedback_rate, eval_return,
+    eval_normalised (NaN for methods without an evaluated policy)."""
+    protocol = data.protocol
+    normalise = _normaliser(protocol)
+    e = data.episodes.copy()
+    cond = data.conditions[["participant", "condition", "position", "method", "space"]]
+    e = e.merge(cond, on=["participant", "condition"], how="left")
+    e["task"] = e["participant"].map(_task_of(protocol))
+    e["episode"] = e["episode"] + 1
+    e["normalised_return"] = normalise(e["participant"], e["return"])
+    e["feedback_rate"] = e["feedback_steps"] / e["length"].clip(lower=1)
+    ev = data.evaluations[["participant", "condition", "episode", "mean_return"]].rename(
+        columns={"mean_return": "eval_return"}).assign(episode=lambda f: f["episode"] + 1)
+    e = e.merge(ev, on=["participant", "condition", "episode"], how="left")
+    e["eval_normalised"] = normalise(e["participant"], e["eval_return"])
+    cols = ["participant", "task", "condition", "method", "space", "position", "episode", "return",
+            "normalised_return", "length", "feedback_steps", "feedback_rate", "eval_return", "eval_normalised",
+            "terminated", "participant_stopped"]
+    return e[cols].sort_values(["participant", "position", "episode"]).reset_index(drop=True)
+
+
+def condition_summary(data: StudyData, episodes: pd.DataFrame) -> pd.DataFrame:
+    """One row per participant and condition that has data: episodes_used, mean_return / mean_normalised
+    (over its episodes), final_eval_return / final_eval_normalised (last evaluation), feedback_rate (mean),
+    performance (teleoperation: mean_normalised; learning: final_eval_normalised), successful_episodes
+    (normalised return >= the protocol's success threshold), status and stop_reason."""
+    threshold = data.protocol.analysis.success_threshold
+    rows = []
+    for (p, c), g in episodes.groupby(["participant", "condition"], sort=False):
+        g = g.sort_values("episode")
+        evals = g.dropna(subset=["eval_return"])
+        method = g["method"].iloc[0]
+        final = evals.iloc[-1] if len(evals) else None
+        mean_norm = float(g["normalised_return"].mean())
+        rows.append({
+            "participant": p, "task": g["task"].iloc[0], "condition": c, "method": method,
+            "space": g["space"].iloc[0], "position": int(g["position"].iloc[0]), "episodes_used": len(g),
+            "mean_return": float(g["return"].mean()), "mean_normalised": mean_norm,
+            "final_eval_return": np.nan if final is None else float(final["eval_return"]),
+            "final_eval_normalised": np.nan if final is None else float(final["eval_normalised"]),
+            "feedback_rate": float(g["feedback_rate"].mean()),
+            "successful_episodes": int((g["normalised_return"] >= threshold).sum()),
+            "performance": mean_norm if method not in LEARNING_METHODS else
+            (np.nan if final is None else float(final["eval_normalised"])),
+        })
+    out = pd.DataFrame(rows, columns=[
+        "participant", "task", "condition", "method", "space", "position", "episodes_used", "mean_return",
+        "mean_normalised", "final_eval_return", "final_eval_normalised", "feedback_rate", "successful_episodes",
+        "performance"])
+    status = data.conditions[["participant", "condition", "status", "stop_reason"]]
+    out = out.merge(status, on=["participant", "condition"], how="left")
+    return out.sort_values(["participant", "position"]).reset_index(drop=True)
+
+
+def performance_long(summary: pd.DataFrame, baselines: pd.DataFrame | None) -> pd.DataFrame:
+    """Normalised performance per participant and series (condition id, or bc / gail): participant, task,
+    series, method, value. Baselines count where their status is "ok"."""
+    cols = ["participant", "task", "series", "method", "value"]
+    parts = [summary.rename(columns={"condition": "series", "performance": "value"})[cols]]
+    if baselines is not None and len(baselines):
+        ok = baselines[baselines["status"] == "ok"]
+        parts.append(ok.assign(series=ok["method"], value=ok["normalised_return"].astype(float))[cols])
+    out = pd.concat(parts, ignore_index=True)
+    return out.dropna(subset=["value"]).reset_index(drop=True)
+
+
+def describe(values: pd.Series) -> dict[str, float]:
+    """N, mean, SD (ddof 1), median, min and max of ``values`` (NaNs ignored)."""
+    v = values.dropna().astype(float)
+    return {"n": len(v), "mean": v.mean() if len(v) else np.nan, "sd": v.std(ddof=1) if len(v) > 1 else np.nan,
+            "median": v.median() if len(v) else np.nan, "min": v.min() if len(v) else np.nan,
+            "max": v.max() if len(v) else np.nan}
+
+
+def performance_table(perf: pd.DataFrame, protocol: Protocol) -> pd.DataFrame:
+    """Per task and series: name, n, mean, sd, median, min, max of the normalised performance."""
+    names = series_names(protocol)
+    rows = []
+    for task in task_order(protocol):
+        sub = perf[perf["task"] == task]
+        for s in series_order(protocol, sub["series"]):
+            rows.append({"task": task, "series": s, "name": names.get(s, s),
+                         **describe(sub.loc[sub["series"] == s, "value"])})
+    return pd.DataFrame(rows, columns=["task", "series", "name", "n", "mean", "sd", "median", "min", "max"])
+
+
+def learning_curves(episodes: pd.DataFrame, methods: Iterable[str] = LEARNING_METHODS) -> pd.DataFrame:
+    """Normalised evaluation return per participant, learning condition and episode 1..E, where E is the
+    most episodes any run of the task reached. A run that stopped early is padded with its last
+    evaluation (carried forward; ``padded`` is True on those rows)."""
+    ev = episodes[episodes["method"].isin(list(methods))].dropna(subset=["eval_normalised"])
+    rows = []
+    for task, t in ev.groupby("task", sort=False):
+        horizon = int(t["episode"].max())
+        for (p, c), g in t.groupby(["participant", "condition"], sort=False):
+            g = g.set_index("episode").sort_index()
+            full = g["eval_normalised"].reindex(range(1, horizon + 1))
+            padded = full.isna() & (full.index > g.index.max())
+            full = full.ffill()
+            for k, v in full.items():
+                if pd.notna(v):
+                    rows.append({"participant": p, "task": task, "condition": c, "method": g["method"].iloc[0],
+                                 "episode": int(k), "value": float(v), "padded": bool(padded.loc[k])})
+    return pd.DataFrame(rows, columns=["participant", "task", "condition", "method", "episode", "value", "padded"])
+
+
+def curve_band(values: pd.DataFrame, by: list[str], level: float = 0.95) -> pd.DataFrame:
+    """Mean, n and a t-based ``level`` confidence interval of ``value`` per group (no interval for n < 2)."""
+    from scipy import stats
+
+    g = values.groupby(by)["value"]
+    out = g.agg(mean="mean", sd="std", n="count").reset_index()
+    half = stats.t.ppf(0.5 + level / 2, (out["n"] - 1).clip(lower=1)) * out["sd"] / np.sqrt(out["n"])
+    half = half.where(out["n"] > 1)
+    return out.assign(low=out["mean"] - half, high=out["mean"] + half)
+
+
+def tlx_scores(data: StudyData) -> pd.DataFrame:
+    """Per participant and condition: task, method, the six normalised subscales, raw_tlx (0-100) and
+    weighted_tlx (0-100; NaN when the pairwise weights were not collected)."""
+    protocol = data.protocol
+    tasks = _task_of(protocol)
+    method = series_method(protocol)
+    position = data.conditions.set_index(["participant", "condition"])["position"].to_dict()
+    rows = []
+    for r in data.questionnaires.itertuples():
+        answers = json.loads(r.answers)
+        norm = tlx_scoring.normalised(answers["ratings"], r.scale)
+        choices = answers.get("weights_choices")
+        rows.append({"participant": r.participant, "task": tasks.get(r.participant), "condition": r.condition,
+                     "method": method.get(r.condition), "position": position.get((r.participant, r.condition)),
+                     **norm, "raw_tlx": tlx_scoring.raw_tlx(answers["ratings"], r.scale),
+                     "weighted_tlx": tlx_scoring.weighted_tlx(answers["ratings"], choices, r.scale)
+                     if choices else np.nan})
+    return pd.DataFrame(rows, columns=["participant", "task", "condition", "method", "position", *TLX_COLUMNS])
+
+
+def tlx_table(tlx: pd.DataFrame, protocol: Protocol) -> pd.DataFrame:
+    """The analogue of Table 5.1: per task and condition the mean normalised subscales, raw TLX and n."""
+    names = series_names(protocol)
+    order = ["teleop_state", "teleop_action", "tips", "dcoach"]  # Table 5.1's row order
+    rows = []
+    for task in task_order(protocol):
+        sub = tlx[tlx["task"] == task]
+        conds = sorted(sub["condition"].unique(), key=lambda c: (
+            order.index(series_method(protocol)[c]) if series_method(protocol).get(c) in order else 9, c))
+        for c in conds:
+            g = sub[sub["condition"] == c]
+            rows.append({"task": task, "condition": c, "name": names.get(c, c), "n": len(g),
+                         **{k: g[k].mean() for k in TLX_COLUMNS}})
+    return pd.DataFrame(rows, columns=["task", "condition", "name", "n", *TLX_COLUMNS])
+
+
+def feedback_curves(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Feedback rate per participant, condition and episode (no padding): participant, task, condition,
+    method, episode, value."""
+    cols = ["participant", "task", "condition", "method", "episode"]
+    return episodes[[*cols, "feedback_rate"]].rename(columns={"feedback_rate": "value"}).reset_index(drop=True)
+
+
+def completeness(data: StudyData) -> tuple[pd.DataFrame, list[str]]:
+    """Per participant of the protocol: task, attempt and, per condition, 'n/max done|running' or 'missing',
+    and the TLX count; plus one sentence per gap (no data, condition not completed, TLX missing)."""
+    protocol = data.protocol
+    max_eps = protocol.episodes.max_per_condition
+    n_eps = data.episodes.groupby(["participant", "condition"]).size().to_dict()
+    cond = data.conditions.set_index(["participant", "condition"])
+    tlx = set(zip(data.questionnaires["participant"], data.questionnaires["condition"], strict=True))
+    attempts = data.attempts.set_index("participant")
+    rows, gaps = [], []
+    no_data = []
+    for p in protocol.participant_ids():
+        task = protocol.group_of(p).task
+        row = {"participant": p, "task": task,
+               "attempt": f"{attempts.loc[p, 'attempt']} ({attempts.loc[p, 'status']})" if p in attempts.index
+               else "none"}
+        if p not in attempts.index:
+            no_data.append(p)
+        missing_tlx = []
+        for c in protocol.conditions:
+            key = (p, c.id)
+            if key in cond.index:
+                state = "done" if cond.loc[key, "status"] == "completed" else str(cond.loc[key, "status"])
+                row[c.id] = f"{n_eps.get(key, 0)}/{max_eps} {state}"
+                if state != "done" and p in attempts.index:
+                    gaps.append(f"participant {p} ({task}): {c.id} not completed "
+                                f"({n_eps.get(key, 0)} of at most {max_eps} episodes, {state})")
+            else:
+                row[c.id] = "missing"
+                if p in attempts.index:
+                    gaps.append(f"participant {p} ({task}): no data for {c.id}")
+            if key not in tlx and key in cond.index:
+                missing_tlx.append(c.id)
+        if missing_tlx:
+            gaps.append(f"participant {p} ({task}): NASA-TLX missing for {', '.join(missing_tlx)}")
+        answered = sum((p, c.id) in tlx for c in protocol.conditions)
+        row["tlx"] = f"{answered}/{len(protocol.conditions)}"
+        rows.append(row)
+    if no_data:
+        gaps.insert(0, f"participants without any data: {', '.join(map(str, no_data))}")
+    return pd.DataFrame(rows), gaps
