@@ -228,7 +228,7 @@ def test_a_corrupted_or_empty_store_is_one_clear_error_and_exit_2(damage: str, t
     data = tmp_path / "data"
     data.mkdir()
     if damage == "garbage":
-        (data / "study.db").write_bytes(os.urandom(20_000))
+        (data / "study.db").write_bytes(b"this is not a database " * 1000)
     elif damage == "not-a-study":
         sqlite3.connect(data / "study.db").execute("CREATE TABLE x (a)").connection.close()
     elif damage == "empty":
