@@ -12,7 +12,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from tips.agents import make_agent
 from tips.tasks import Task
+from tips.teachers import make_teacher
 
 
 @dataclass
@@ -110,9 +112,6 @@ def teach(task: Task, method: str, seed: int, max_episodes: int, eval_seeds: tup
     The teacher is the default kind for the method (`TEACHER_FOR_METHOD`); its stop rule ends
     the run early. Learning methods are evaluated on ``eval_seeds`` after every episode.
     """
-    from tips.agents import make_agent
-    from tips.teachers import make_teacher
-
     agent = make_agent(method, task, seed)
     teacher = make_teacher(TEACHER_FOR_METHOD[method], task, teacher_params, seed)
     env = task.make_env()
