@@ -137,28 +137,37 @@ def _episode_axes(fig: Figure, tasks: Sequence[str]) -> list:
     return list(axes)
 
 
-@_styled
-def learning_curve_figure(curves: pd.DataFrame, protocol: Protocol) -> Figure:
-    """Figure 5.2: evaluation return of TIPS and D-COACH over episodes, mean over participants with a 95 %
-    CI band; runs that stopped early are padded with their last evaluation (carried forward)."""
+def _episode_band_figure(data: pd.DataFrame, protocol: Protocol, ylabel: str, ncol: int | None,
+                         ylim: tuple[float, float] | None = None) -> tuple[Figure, list]:
+    """One panel per task: per condition the mean over participants by episode with its 95 % CI band."""
     names, method = series_names(protocol), series_method(protocol)
     tasks = task_order(protocol)
     fig = _figure(0.45 + 1.15 * len(tasks))
     axes = _episode_axes(fig, tasks)
     for ax, task in zip(axes, tasks, strict=True):
-        sub = curves[curves["task"] == task]
+        sub = data[data["task"] == task]
         if sub.empty:
             _empty(ax)
             continue
         for cond in series_order(protocol, sub["condition"].unique()):
-            band = curve_band(sub[sub["condition"] == cond], ["episode"])
             m = method.get(cond, cond)
-            _band(ax, band, colour(m), names.get(cond, cond), MARKERS.get(m, "o"))
-        ax.set_ylabel("Norm. return")
+            _band(ax, curve_band(sub[sub["condition"] == cond], ["episode"]), colour(m), names.get(cond, cond),
+                  MARKERS.get(m, "o"))
+        ax.set_ylabel(ylabel)
+        if ylim is not None:
+            ax.set_ylim(*ylim)
         ax.xaxis.get_major_locator().set_params(integer=True)
     handles, labels = _legend_entries(axes)
     if handles:
-        fig.legend(handles, labels, loc="outside upper center", ncol=len(labels), handlelength=1.5)
+        fig.legend(handles, labels, loc="outside upper center", ncol=ncol or len(labels), handlelength=1.5)
+    return fig, axes
+
+
+@_styled
+def learning_curve_figure(curves: pd.DataFrame, protocol: Protocol) -> Figure:
+    """Figure 5.2: evaluation return of TIPS and D-COACH over episodes, mean over participants with a 95 %
+    CI band; runs that stopped early are padded with their last evaluation (carried forward)."""
+    fig, _ = _episode_band_figure(curves, protocol, "Norm. return", ncol=None)
     padded = curves.loc[curves["padded"], ["participant", "condition"]].drop_duplicates()
     if len(padded):
         fig.supxlabel(f"{len(padded)} run{'s' if len(padded) != 1 else ''} stopped early: last evaluation carried "
@@ -170,25 +179,7 @@ def learning_curve_figure(curves: pd.DataFrame, protocol: Protocol) -> Figure:
 def feedback_figure(feedback: pd.DataFrame, protocol: Protocol) -> Figure:
     """Feedback rate (share of steps with feedback) over episodes, per condition: mean over the
     participants who ran the episode, with a 95 % CI band (no padding)."""
-    names, method = series_names(protocol), series_method(protocol)
-    tasks = task_order(protocol)
-    fig = _figure(0.45 + 1.15 * len(tasks))
-    axes = _episode_axes(fig, tasks)
-    for ax, task in zip(axes, tasks, strict=True):
-        sub = feedback[feedback["task"] == task]
-        if sub.empty:
-            _empty(ax)
-            continue
-        for cond in series_order(protocol, sub["condition"].unique()):
-            m = method.get(cond, cond)
-            _band(ax, curve_band(sub[sub["condition"] == cond], ["episode"]), colour(m), names.get(cond, cond),
-                  MARKERS.get(m, "o"))
-        ax.set_ylabel("Feedback rate")
-        ax.set_ylim(0, 1.02)
-        ax.xaxis.get_major_locator().set_params(integer=True)
-    handles, labels = _legend_entries(axes)
-    if handles:
-        fig.legend(handles, labels, loc="outside upper center", ncol=2, handlelength=1.5)
+    fig, _ = _episode_band_figure(feedback, protocol, "Feedback rate", ncol=2, ylim=(0, 1.02))
     return fig
 
 

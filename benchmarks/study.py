@@ -70,7 +70,7 @@ def bare_participant(protocol, pid: int, stored: dict[str, list[float]]) -> tupl
             participant.begin_episode(k, info.practice)
             last, total, t, done = None, 0.0, 0, False
             while not done:
-                fb = participant.feedback(StepView(t, k, obs, task.phi(obs), last))
+                fb = participant.feedback(StepView(t, k, obs, task, last))
                 action = agent.act(obs, fb)
                 obs, r, term, trunc, _ = env.step(action)
                 agent.observe(obs)

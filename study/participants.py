@@ -45,9 +45,14 @@ class StepView:
     t: int
     episode: int
     obs: np.ndarray
-    features: np.ndarray
+    task: Task
     last_action: Any
     frame: np.ndarray | None = None
+
+    @property
+    def features(self) -> np.ndarray:
+        """The task's feedback features of ``obs`` (computed on demand: most participants never ask)."""
+        return self.task.phi(self.obs)
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ participant are restored from the checkpoint of the last finished episode.
 from __future__ import annotations
 
 import io
+import json
 import subprocess
 import time
 from collections.abc import Callable
@@ -30,8 +31,9 @@ import torch
 import tips
 from study import design
 from study.participants import ConditionInfo, EpisodeSummary, Participant, QuestionnaireSpec, StepView
-from study.protocol import Condition, Protocol
+from study.protocol import Condition, Protocol, protocol_diff
 from study.store import PRACTICE, EpisodeKey, Store, StoreError
+from study.tlx import validate_answers
 from tips.agents import make_agent
 from tips.rollout import Evaluator
 from tips.tasks import Task
@@ -74,13 +76,9 @@ def git_commit() -> str | None:
 
 def check_protocol(store: Store, protocol: Protocol, allow_change: bool) -> None:
     """Refuse a protocol that differs from the one the stored data came from (unless allowed)."""
-    from study.protocol import protocol_diff
-
     digest = protocol.hash()
     versions = store.protocol_versions()
     if store.has_data() and digest not in {v["hash"] for v in versions}:
-        import json
-
         latest = json.loads(versions[-1]["canonical"]) if versions else {}
         changed = protocol_diff(latest, protocol.canonical())
         if not allow_change:
@@ -115,12 +113,11 @@ class ParticipantRun:
     """The state of one `run_participant` call; one method per level of the loop."""
 
     def __init__(self, protocol: Protocol, participant_id: int, participant: Participant, store: Store,
-                 simulated: bool, max_episodes: int, progress: Progress | None) -> None:
+                 max_episodes: int, progress: Progress | None) -> None:
         self.protocol = protocol
         self.pid = participant_id
         self.participant = participant
         self.store = store
-        self.simulated = simulated
         self.max_episodes = max_episodes
         self.progress = progress or (lambda *a, **k: None)
         self.assignment = design.assign(protocol, participant_id)
@@ -219,8 +216,6 @@ class ParticipantRun:
         tlx = self.protocol.questionnaire.tlx
         if self.store.questionnaire(self.pid, self.attempt, info.condition, "nasa_tlx") is not None:
             return
-        from study.tlx import validate_answers
-
         rows = self.store.completed_episodes(self.pid, self.attempt, info.condition)
         evals = self.store.rows(
             "SELECT v.mean_return FROM evaluations v JOIN episodes e ON e.id = v.episode_id WHERE e.participant = ? "
@@ -264,7 +259,7 @@ class ParticipantRun:
             start = time.perf_counter()
             starts.append(start)
             frame = env.render() if participant.render_mode else None
-            fb = participant.feedback(StepView(t, k, obs, task.phi(obs), last_action, frame))
+            fb = participant.feedback(StepView(t, k, obs, task, last_action, frame))
             if fb.end_condition:
                 store.mark_interrupted(episode_id, "participant ended the condition during the episode")
                 raise _ConditionEnded
@@ -320,7 +315,7 @@ def run_participant(protocol: Protocol, participant_id: int, participant: Partic
     lock = store.lock_participant(participant_id)
     try:
         check_protocol(store, protocol, allow_protocol_change)
-        run = ParticipantRun(protocol, participant_id, participant, store, simulated,
+        run = ParticipantRun(protocol, participant_id, participant, store,
                              max_episodes or protocol.episodes.max_per_condition, progress)
         a = run.assignment
         store.ensure_participant(participant_id, a.task, a.sequence_index, a.conditions, a.seed)
