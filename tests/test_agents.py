@@ -113,8 +113,8 @@ def test_tips_labels_and_schedule_follow_algorithm_3() -> None:
         agent.observe(obs)
 
 
-def test_lunarlander_takes_five_immediate_and_five_replay_updates() -> None:
-    task = get_task("lunarlander", policy_batch=2, t_update=1000, **TINY)
+def test_the_old_codes_five_immediate_and_five_replay_updates_are_taken_when_set() -> None:
+    task = get_task("lunarlander", policy_batch=2, t_update=1000, immediate_updates=5, replay_updates=5, **TINY)
     agent = make_agent("tips", task, seed=0)
     agent.prepare(task.make_env())
     obs = observations(task, 3)

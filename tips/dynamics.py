@@ -23,6 +23,7 @@ import torch
 from tips.buffers import ArrayBuffer
 from tips.models import ForwardModel, seeded
 from tips.tasks import Task
+from tips.training import AdamStep
 
 
 def inverse_dynamics(
@@ -61,6 +62,7 @@ class Dynamics:
         with seeded(seed):
             self.model = ForwardModel(task.obs_dim, enc_dim, task.fdm_layers)
         self.optimiser = torch.optim.Adam(self.model.parameters(), lr=task.fdm_lr)
+        self._adam = AdamStep(self.optimiser)
         self.experience = ArrayBuffer(
             {"obs": (task.obs_dim,), "action": task.action_shape, "next_obs": (task.obs_dim,)}
         )
@@ -138,17 +140,14 @@ class Dynamics:
 
     def train_steps(self, steps: int) -> float:
         """``steps`` Adam steps on batches from E; returns the last loss."""
-        loss_value = float("nan")
+        loss = torch.tensor(float("nan"))
         for _ in range(steps):
             batch = self.experience.sample(self.rng, self.task.fdm_batch)
             obs = torch.as_tensor(batch["obs"])
             inputs = torch.cat([obs, self.encode(batch["action"])], dim=-1)
             loss = self.model.loss(inputs, torch.as_tensor(batch["next_obs"]) - obs)
-            self.optimiser.zero_grad()
-            loss.backward()
-            self.optimiser.step()
-            loss_value = float(loss.detach())
-        return loss_value
+            self._adam(loss)
+        return float(loss.detach())
 
     def end_episode(self) -> None:
         """Algorithm 3's per-episode FDM update from E (unless the task freezes the model)."""

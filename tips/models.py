@@ -15,6 +15,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from tips.training import mlp_forward
+
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
     """Fully connected network with leaky-ReLU (0.2) hidden layers and a linear output."""
@@ -61,7 +63,7 @@ class ForwardModel(nn.Module):
         self.out_std.copy_(deltas.std(0).clamp_min(1e-8))
 
     def normalised_delta(self, inputs: torch.Tensor) -> torch.Tensor:
-        return self.net((inputs - self.in_mean) / self.in_std)
+        return mlp_forward(self.net, (inputs - self.in_mean) / self.in_std)
 
     def loss(self, inputs: torch.Tensor, deltas: torch.Tensor) -> torch.Tensor:
         target = (deltas - self.out_mean) / self.out_std
@@ -80,13 +82,13 @@ class DiscretePolicy(nn.Module):
         self.net = mlp(obs_dim, hidden, n_actions)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(obs)
+        return mlp_forward(self.net, obs)
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(obs).argmax(-1)
+        return mlp_forward(self.net, obs).argmax(-1)
 
     def loss(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        return nn.functional.cross_entropy(self.net(obs), actions.long())
+        return nn.functional.cross_entropy(mlp_forward(self.net, obs), actions.long())
 
 
 class ContinuousPolicy(nn.Module):
@@ -102,7 +104,7 @@ class ContinuousPolicy(nn.Module):
         self.register_buffer("half_range", (high_t - low_t) / 2)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.centre + self.half_range * torch.tanh(self.net(obs))
+        return self.centre + self.half_range * torch.tanh(mlp_forward(self.net, obs))
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
         return self.forward(obs)

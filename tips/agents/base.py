@@ -11,6 +11,7 @@ import torch
 from tips.buffers import ArrayBuffer
 from tips.models import ContinuousPolicy, DiscretePolicy, seeded
 from tips.tasks import Task
+from tips.training import AdamStep
 
 Action = Any  # int for a discrete task, float32 array for a continuous one
 
@@ -49,6 +50,7 @@ class PolicyLearner:
                 low, high = task.action_bounds()
                 self.net = ContinuousPolicy(task.obs_dim, task.action_dim, task.policy_layers, low, high)
         self.optimiser = torch.optim.Adam(self.net.parameters(), lr=task.policy_lr)
+        self._adam = AdamStep(self.optimiser)
         self.demos = ArrayBuffer({"obs": (task.obs_dim,), "action": task.action_shape},
                                  capacity=task.demo_buffer_size)
 
@@ -61,10 +63,7 @@ class PolicyLearner:
         return a.numpy().astype(np.float32)
 
     def _step(self, obs: torch.Tensor, actions: torch.Tensor) -> None:
-        loss = self.net.loss(obs, actions)
-        self.optimiser.zero_grad()
-        loss.backward()
-        self.optimiser.step()
+        self._adam(self.net.loss(obs, actions))
 
     def update_pair(self, obs: np.ndarray, action: Action, steps: int) -> None:
         """``steps`` updates on the single pair (s, a)."""

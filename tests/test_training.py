@@ -1,0 +1,100 @@
+"""The lean training step is torch's own arithmetic: parameters and optimiser state bit-identical."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from tips.models import ContinuousPolicy, DiscretePolicy, ForwardModel, mlp
+from tips.training import AdamStep, mlp_forward
+
+
+def _models(kind: str) -> tuple[nn.Module, nn.Module]:
+    def make() -> nn.Module:
+        torch.manual_seed(3)
+        if kind == "fdm":
+            model = ForwardModel(6, 2, (16, 16))
+            model.fit_normaliser(torch.randn(500, 8) * 3 + 1, torch.randn(500, 6) * 0.01)
+            return model
+        if kind == "discrete":
+            return DiscretePolicy(6, 2, (16, 16))
+        return ContinuousPolicy(6, 2, (32, 32), np.array([-0.5, -1.0]), np.array([0.5, 1.0]))
+
+    return make(), make()
+
+
+def _batch(kind: str, rng: np.random.Generator, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    x = torch.as_tensor(rng.normal(size=(n, 8 if kind == "fdm" else 6)), dtype=torch.float32)
+    if kind == "fdm":
+        y = torch.as_tensor(rng.normal(scale=0.01, size=(n, 6)), dtype=torch.float32)
+    elif kind == "discrete":
+        y = torch.as_tensor(rng.integers(0, 2, size=n), dtype=torch.float32)
+    else:
+        y = torch.as_tensor(rng.uniform(-0.5, 0.5, size=(n, 2)), dtype=torch.float32)
+    return x, y
+
+
+@pytest.mark.parametrize("kind", ["fdm", "discrete", "continuous"])
+def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str) -> None:
+    reference, lean = _models(kind)
+    opt_ref = torch.optim.Adam(reference.parameters(), lr=0.005)
+    opt_lean = torch.optim.Adam(lean.parameters(), lr=0.005)
+    step = AdamStep(opt_lean)
+    rng = np.random.default_rng(0)
+    for i in range(2000):
+        x, y = _batch(kind, rng, 1 if i % 3 == 0 else 32)  # single pairs and batches, as the agents train
+        loss = reference.loss(x, y)
+        opt_ref.zero_grad()
+        loss.backward()
+        opt_ref.step()
+        step(lean.loss(x, y))
+    for a, b in zip(reference.state_dict().values(), lean.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    ref_state, lean_state = opt_ref.state_dict(), opt_lean.state_dict()
+    assert ref_state["param_groups"] == lean_state["param_groups"]
+    for key, values in ref_state["state"].items():
+        for name, tensor in values.items():
+            assert torch.equal(tensor, lean_state["state"][key][name]), (key, name)
+            assert tensor.dtype == lean_state["state"][key][name].dtype
+
+
+def test_adam_step_continues_from_a_loaded_state() -> None:
+    """A checkpoint written by torch's Adam resumes under AdamStep (and the other way) identically."""
+    reference, lean = _models("fdm")
+    opt_ref = torch.optim.Adam(reference.parameters(), lr=0.01)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        x, y = _batch("fdm", rng, 32)
+        opt_ref.zero_grad()
+        reference.loss(x, y).backward()
+        opt_ref.step()
+    lean.load_state_dict(copy.deepcopy(reference.state_dict()))
+    opt_lean = torch.optim.Adam(lean.parameters(), lr=0.01)
+    opt_lean.load_state_dict(copy.deepcopy(opt_ref.state_dict()))  # as from a checkpoint: no shared tensors
+    step = AdamStep(opt_lean)
+    for _ in range(50):
+        x, y = _batch("fdm", rng, 32)
+        opt_ref.zero_grad()
+        reference.loss(x, y).backward()
+        opt_ref.step()
+        step(lean.loss(x, y))
+    assert all(torch.equal(a, b) for a, b in zip(reference.parameters(), lean.parameters(), strict=True))
+
+
+def test_adam_step_refuses_options_it_does_not_reproduce() -> None:
+    net = mlp(3, (4,), 1)
+    with pytest.raises(ValueError, match="default options"):
+        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, weight_decay=0.1))
+    with pytest.raises(ValueError, match="default options"):
+        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, amsgrad=True))
+
+
+def test_mlp_forward_equals_the_module_call() -> None:
+    torch.manual_seed(0)
+    net = mlp(5, (16, 16), 3)
+    x = torch.randn(64, 5)
+    assert torch.equal(mlp_forward(net, x), net(x))
