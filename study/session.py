@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 import subprocess
 import time
 from collections.abc import Callable
@@ -67,7 +68,10 @@ class RunResult:
 
 
 def git_commit() -> str | None:
-    """The code's git commit, when the package runs from a checkout."""
+    """The code's git commit, when the package runs from a checkout (``STUDY_GIT_COMMIT`` when set: a
+    copy of the code shipped to another machine, e.g. a Ray node, records the driver's commit)."""
+    if os.environ.get("STUDY_GIT_COMMIT"):
+        return os.environ["STUDY_GIT_COMMIT"]
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
                              text=True, timeout=5, check=True)

@@ -634,3 +634,139 @@ class StoreReader:
                 "episodes": one("SELECT COUNT(*) FROM episodes WHERE status = 'completed' AND practice = 0"),
                 "evaluations": one("SELECT COUNT(*) FROM evaluations"),
                 "steps": one("SELECT COUNT(*) FROM steps")}
+
+
+# ------------------------------------------------------------------ one participant's data, between stores
+#
+# A job that runs where this data directory cannot be reached (a Ray node) runs its participant on a
+# store of its own, seeded with the participant's data from here, and gives back what that store then
+# holds; the driver writes it here in one transaction. So this file keeps one writer, and the rows are
+# the ones the session loop wrote (a resumed participant resumes on the copy exactly as it would here).
+
+ID_TABLES = ("sessions", "episodes", "events")  # keyed by an autoincrement id, renumbered on import
+ID_REFERENCES = {("episodes", "session_id"): "sessions", ("steps", "episode_id"): "episodes",
+                 ("evaluations", "episode_id"): "episodes", ("events", "session_id"): "sessions"}
+KEYED_TABLES = {"protocol_versions": ("hash",), "participants": ("participant",),
+                "attempts": ("participant", "attempt"), "conditions": ("participant", "attempt", "condition"),
+                "steps": ("episode_id", "t"), "evaluations": ("episode_id",),
+                "questionnaires": ("participant", "attempt", "condition", "instrument")}
+UPDATED_TABLES = ("attempts", "conditions")  # keyed rows the session loop updates; the others are never rewritten
+TRANSFER_ORDER = ("protocol_versions", "participants", "attempts", "sessions", "conditions", "episodes", "steps",
+                  "evaluations", "questionnaires", "events")
+_SELECT_PARTICIPANT = {
+    "protocol_versions": "SELECT * FROM protocol_versions ORDER BY first_used",
+    "participants": "SELECT * FROM participants WHERE participant = ?",
+    "attempts": "SELECT * FROM attempts WHERE participant = ? ORDER BY attempt",
+    "sessions": "SELECT * FROM sessions WHERE participant = ? ORDER BY id",
+    "conditions": "SELECT * FROM conditions WHERE participant = ?",
+    "episodes": "SELECT * FROM episodes WHERE participant = ? ORDER BY id",
+    "steps": "SELECT s.* FROM steps s JOIN episodes e ON e.id = s.episode_id WHERE e.participant = ? "
+             "ORDER BY s.episode_id, s.t",
+    "evaluations": "SELECT v.* FROM evaluations v JOIN episodes e ON e.id = v.episode_id WHERE e.participant = ?",
+    "questionnaires": "SELECT * FROM questionnaires WHERE participant = ?",
+    "events": "SELECT v.* FROM events v JOIN sessions s ON s.id = v.session_id WHERE s.participant = ? ORDER BY v.id",
+}
+
+
+@dataclass
+class ParticipantData:
+    """Every row and checkpoint file of one participant (and the protocol versions its sessions name).
+
+    ``base_ids``: per id table, the ids the destination store already holds for this participant
+    (those rows are updated on import, the others inserted under new ids).
+    """
+
+    participant: int
+    columns: dict[str, list[str]]
+    rows: dict[str, list[tuple]]
+    files: dict[str, bytes]  # path relative to the data directory -> content
+    base_ids: dict[str, list[int]]
+
+    def count(self, table: str) -> int:
+        return len(self.rows.get(table, ()))
+
+
+def export_participant(store: Store, participant: int) -> ParticipantData:
+    """Everything ``store`` holds of ``participant`` (call with the participant's lock held)."""
+    store.flush_steps()
+    columns, rows = {}, {}
+    for table in TRANSFER_ORDER:
+        params = () if table == "protocol_versions" else (participant,)
+        cur = store.db.execute(_SELECT_PARTICIPANT[table], params)
+        columns[table] = [d[0] for d in cur.description]
+        rows[table] = [tuple(r) for r in cur.fetchall()]
+    files = {}
+    folder = store.data_dir / "checkpoints" / f"p{participant:03d}"
+    for path in sorted(folder.rglob("*.pt")) if folder.exists() else []:
+        files[str(path.relative_to(store.data_dir))] = path.read_bytes()
+    ids = {t: [r[columns[t].index("id")] for r in rows[t]] for t in ID_TABLES}
+    return ParticipantData(participant, columns, rows, files, ids)
+
+
+def import_participant(store: Store, data: ParticipantData, *, keep_ids: bool = False) -> None:
+    """Write ``data`` into ``store``: checkpoint files first (atomically), then every row in one transaction.
+
+    ``keep_ids``: insert the rows under their own ids (a fresh store, as a job's working copy); otherwise
+    rows whose id is in ``data.base_ids`` update the row of that id (the same participant's, as the
+    session loop left it), the others are inserted under new ids with their references renumbered, and
+    keyed rows are inserted or updated by their key. Checkpoint files of the participant that ``data``
+    no longer has are removed afterwards (derived state: the store prunes them the same way).
+    """
+    for rel, content in data.files.items():
+        _write_bytes_atomic(store.data_dir / rel, content)
+    mapping: dict[str, dict[int, int]] = {t: {} for t in ID_TABLES}
+    with store.transaction():
+        for table in TRANSFER_ORDER:
+            cols = data.columns[table]
+            for row in data.rows[table]:
+                values = dict(zip(cols, row, strict=True))
+                for (tab, col), target in ID_REFERENCES.items():
+                    if tab == table and values.get(col) is not None and not keep_ids:
+                        values[col] = mapping[target].get(values[col], values[col])
+                if table in ID_TABLES:
+                    mapping[table][values["id"]] = _put_id_row(store.db, table, values, keep_ids,
+                                                               values["id"] in set(data.base_ids.get(table, ())))
+                else:
+                    _put_keyed_row(store.db, table, values, KEYED_TABLES[table], table in UPDATED_TABLES)
+    kept = {store.data_dir / rel for rel in data.files}
+    folder = store.data_dir / "checkpoints" / f"p{data.participant:03d}"
+    for path in folder.rglob("*.pt") if folder.exists() else []:
+        if path not in kept:
+            path.unlink(missing_ok=True)
+
+
+def _put_id_row(db: sqlite3.Connection, table: str, values: dict[str, Any], keep_id: bool, existing: bool) -> int:
+    if existing and not keep_id:
+        cols = [c for c in values if c != "id"]
+        db.execute(f"UPDATE {table} SET {', '.join(f'{c} = ?' for c in cols)} WHERE id = ?",
+                   [values[c] for c in cols] + [values["id"]])
+        return int(values["id"])
+    cols = list(values) if keep_id else [c for c in values if c != "id"]
+    cur = db.execute(f"INSERT INTO {table} ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                     [values[c] for c in cols])
+    return int(values["id"]) if keep_id else int(cur.lastrowid)
+
+
+def _put_keyed_row(db: sqlite3.Connection, table: str, values: dict[str, Any], key: tuple[str, ...],
+                   updated: bool) -> None:
+    cols = list(values)
+    rest = [c for c in cols if c not in key]
+    update = f"DO UPDATE SET {', '.join(f'{c} = excluded.{c}' for c in rest)}" if rest and updated else "DO NOTHING"
+    db.execute(f"INSERT INTO {table} ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))}) "
+               f"ON CONFLICT ({', '.join(key)}) {update}", [values[c] for c in cols])
+
+
+def _write_bytes_atomic(path: Path, content: bytes) -> None:
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            f.write(content)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise StoreError(f"cannot write the checkpoint {path}: {exc.strerror or exc}; free some space (or fix "
+                         "the directory) and run the same command again") from None

@@ -14,6 +14,7 @@ from rich.table import Table
 
 from study.design import plan_table, plan_warnings
 from study.errors import UsageError
+from study.executors import EXECUTORS, make_executor
 from study.export import FORMATS, export_tables
 from study.location import locate_study
 from study.protocol import MAX_EPISODES, MAX_PARTICIPANT_ID, ProtocolError, list_protocols, load_protocol
@@ -70,21 +71,43 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_executor_options(p: argparse.ArgumentParser) -> None:
+    """--workers, --executor and --address, as every command that runs many jobs takes them."""
+    p.add_argument("--workers", type=bounded(1, 256), default=max(1, (os.cpu_count() or 2)),
+                   help="processes of the process executor (default: this machine's cores)")
+    p.add_argument("--executor", choices=EXECUTORS, default="process",
+                   help="process: a pool on this machine; ray: a Ray cluster (pip install -e .[ray])")
+    p.add_argument("--address", help="the Ray cluster (e.g. 10.0.0.5:6379; default $RAY_ADDRESS or a private "
+                                     "cluster on this machine)")
+
+
+def time_left(seconds: float | None) -> str:
+    """'about 3 min left' (or 'estimating the time left' before the first participant has finished)."""
+    if seconds is None:
+        return "estimating the time left"
+    return f"about {seconds:.0f} s left" if seconds < 120 else f"about {seconds / 60:.0f} min left"
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     protocol, data_dir = locate_study(args.protocol, args.data_dir)
     ids = protocol.select_participants(args.participants)
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=console, transient=False) as bar:
-        people = bar.add_task("participants", total=len(ids))
-        episodes = bar.add_task("episodes (at most)", total=None)
+    executor = make_executor(args.executor, args.workers, args.address)
+    try:
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      TextColumn("{task.fields[left]}"), console=console, transient=False) as bar:
+            people = bar.add_task("participants", total=len(ids), left="estimating the time left")
+            episodes = bar.add_task("episodes done", total=None, left="")
 
-        def show(p: SimulationProgress) -> None:
-            bar.update(people, completed=p.participants_done)
-            bar.update(episodes, completed=p.episodes_done, total=p.episodes_at_most)
+            def show(p: SimulationProgress) -> None:
+                bar.update(people, completed=p.participants_done, left=time_left(p.seconds_left))
+                bar.update(episodes, completed=p.episodes_done)
 
-        seconds = simulate(args.protocol, data_dir, ids, workers=args.workers, max_episodes=args.max_episodes,
-                           allow_protocol_change=args.allow_protocol_change, on_progress=show)
-    out.print(f"simulated {len(ids)} participants in {seconds:.0f} s; data in {escape(str(data_dir))}")
+            seconds = simulate(args.protocol, data_dir, ids, executor=executor, max_episodes=args.max_episodes,
+                               allow_protocol_change=args.allow_protocol_change, on_progress=show)
+    finally:
+        executor.close()
+    out.print(f"simulated {len(ids)} participants in {seconds:.0f} s on {executor.name} "
+              f"({executor.workers} at once); data in {escape(str(data_dir))}")
     return 0
 
 
@@ -165,7 +188,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="run simulated participants in parallel (each resumable)")
     add_study_options(p)
     p.add_argument("--participants", default="all", help="'all' or ids and ranges like 1-8,12")
-    p.add_argument("--workers", type=bounded(1, 256), default=max(1, (os.cpu_count() or 2)))
+    add_executor_options(p)
     p.add_argument("--max-episodes", type=positive, help="episodes per condition (default: the protocol's)")
     p.add_argument("--allow-protocol-change", action="store_true")
     p.set_defaults(func=cmd_simulate)

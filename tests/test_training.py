@@ -1,4 +1,5 @@
-"""The lean training step is torch's own arithmetic: parameters and optimiser state bit-identical."""
+"""The lean training step is torch's own arithmetic: losses, gradients, parameters and optimiser state
+bit-identical to autograd + torch.optim.Adam, for every kind of model the agents train."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import torch
 from torch import nn
 
 from tips.models import ContinuousPolicy, DiscretePolicy, ForwardModel, mlp
-from tips.training import AdamStep, mlp_forward
+from tips.training import AdamStep, mlp_forward, mlp_gradients
 
 
 def _models(kind: str) -> tuple[nn.Module, nn.Module]:
@@ -39,7 +40,8 @@ def _batch(kind: str, rng: np.random.Generator, n: int) -> tuple[torch.Tensor, t
 
 
 @pytest.mark.parametrize("kind", ["fdm", "discrete", "continuous"])
-def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str) -> None:
+@pytest.mark.parametrize("by_hand", [True, False], ids=["hand-gradients", "autograd"])
+def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str, by_hand: bool) -> None:
     reference, lean = _models(kind)
     opt_ref = torch.optim.Adam(reference.parameters(), lr=0.005)
     opt_lean = torch.optim.Adam(lean.parameters(), lr=0.005)
@@ -50,8 +52,15 @@ def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str) -> None:
         loss = reference.loss(x, y)
         opt_ref.zero_grad()
         loss.backward()
+        if by_hand:
+            value, grads = lean.gradients(x, y)
+            assert torch.equal(value, loss.detach())
+            for p, g in zip(reference.parameters(), grads, strict=True):
+                assert torch.equal(p.grad, g)
+            step.apply(grads)
+        else:
+            step(lean.loss(x, y))
         opt_ref.step()
-        step(lean.loss(x, y))
     for a, b in zip(reference.state_dict().values(), lean.state_dict().values(), strict=True):
         assert torch.equal(a, b)
     ref_state, lean_state = opt_ref.state_dict(), opt_lean.state_dict()
@@ -91,6 +100,14 @@ def test_adam_step_refuses_options_it_does_not_reproduce() -> None:
         AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, weight_decay=0.1))
     with pytest.raises(ValueError, match="default options"):
         AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, amsgrad=True))
+
+
+def test_hand_gradients_refuse_a_network_of_another_shape() -> None:
+    net = nn.Sequential(nn.Linear(3, 4), nn.Tanh(), nn.Linear(4, 1))
+    with pytest.raises(ValueError, match="Linear, LeakyReLU"):
+        mlp_gradients(net, torch.zeros(2, 3), "mse", torch.zeros(2, 1))
+    with pytest.raises(ValueError, match="unknown head"):
+        mlp_gradients(mlp(3, (4,), 1), torch.zeros(2, 3), "huber", torch.zeros(2, 1))
 
 
 def test_mlp_forward_equals_the_module_call() -> None:

@@ -145,8 +145,8 @@ class Dynamics:
             batch = self.experience.sample(self.rng, self.task.fdm_batch)
             obs = torch.as_tensor(batch["obs"])
             inputs = torch.cat([obs, self.encode(batch["action"])], dim=-1)
-            loss = self.model.loss(inputs, torch.as_tensor(batch["next_obs"]) - obs)
-            self._adam(loss)
+            loss, grads = self.model.gradients(inputs, torch.as_tensor(batch["next_obs"]) - obs)
+            self._adam.apply(grads)
         return float(loss.detach())
 
     def end_episode(self) -> None:

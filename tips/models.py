@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from tips.training import mlp_forward
+from tips.training import mlp_forward, mlp_gradients
 
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
@@ -69,6 +69,11 @@ class ForwardModel(nn.Module):
         target = (deltas - self.out_mean) / self.out_std
         return nn.functional.mse_loss(self.normalised_delta(inputs), target)
 
+    def gradients(self, inputs: torch.Tensor, deltas: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """`loss` and its gradients per parameter, as autograd gives them (`tips.training.mlp_gradients`)."""
+        return mlp_gradients(self.net, (inputs - self.in_mean) / self.in_std, "mse",
+                             (deltas - self.out_mean) / self.out_std)
+
     def predict(self, obs: torch.Tensor, inputs: torch.Tensor) -> torch.Tensor:
         """Absolute next state for a batch; ``inputs`` is [obs, encoded action]."""
         return obs + self.normalised_delta(inputs) * self.out_std + self.out_mean
@@ -89,6 +94,10 @@ class DiscretePolicy(nn.Module):
 
     def loss(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return nn.functional.cross_entropy(mlp_forward(self.net, obs), actions.long())
+
+    def gradients(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """`loss` and its gradients per parameter, as autograd gives them (`tips.training.mlp_gradients`)."""
+        return mlp_gradients(self.net, obs, "cross_entropy", actions)
 
 
 class ContinuousPolicy(nn.Module):
@@ -111,3 +120,7 @@ class ContinuousPolicy(nn.Module):
 
     def loss(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return nn.functional.mse_loss(self.forward(obs), actions)
+
+    def gradients(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """`loss` and its gradients per parameter, as autograd gives them (`tips.training.mlp_gradients`)."""
+        return mlp_gradients(self.net, obs, "tanh_mse", actions, self.centre, self.half_range)

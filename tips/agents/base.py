@@ -63,7 +63,7 @@ class PolicyLearner:
         return a.numpy().astype(np.float32)
 
     def _step(self, obs: torch.Tensor, actions: torch.Tensor) -> None:
-        self._adam(self.net.loss(obs, actions))
+        self._adam.apply(self.net.gradients(obs, actions)[1])
 
     def update_pair(self, obs: np.ndarray, action: Action, steps: int) -> None:
         """``steps`` updates on the single pair (s, a)."""

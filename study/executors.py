@@ -1,0 +1,182 @@
+"""Where independent jobs run: a pool of processes on this machine, or a Ray cluster beyond it.
+
+Both executors take a picklable top-level function and a list of arguments, and yield each job's
+index and result as the job finishes; a job's exception is raised in the caller. Neither decides
+what the results mean: the caller (the simulation, the power analysis, the baselines) writes them.
+
+- `ProcessExecutor`: ``workers`` spawned processes on this machine. A worker exits as soon as the
+  process that started the pool is gone (even after kill -9), so no orphan goes on working.
+- `RayExecutor`: the tasks of a Ray cluster (``ray.init(address)``; ``"local"`` starts a private
+  one on this machine). The driver ships the code it runs (the ``tips``, ``study`` and ``analysis``
+  packages, as Ray ``py_modules``), so every node runs the same code; the third-party packages must
+  be installed on every node. Ray is an optional extra (``pip install -e .[ray]``). When the driver
+  dies, Ray ends its tasks. `RayExecutor.remote` is True: a job may run on a machine that does not
+  share this one's file system, so jobs there must not write files the caller relies on.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, Protocol
+
+from study.errors import UsageError
+
+EXECUTORS = ("process", "ray")
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MUJOCO_GL": "egl", "SDL_VIDEODRIVER": "dummy"}
+
+
+class Executor(Protocol):
+    """Runs jobs ``fn(*args)`` and yields ``(index, result)`` as each finishes."""
+
+    name: str
+    remote: bool  # jobs may run on another machine (no shared file system)
+    workers: int  # how many jobs run at once (Ray: the cluster's CPUs when it started)
+
+    def run(self, fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
+            on_wait: Callable[[], None] | None = None) -> Iterator[tuple[int, Any]]:
+        """Yield ``(index, fn(*jobs[index]))`` as each job finishes; ``on_wait`` is called about every
+        half second while jobs run (for progress)."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def worker_start(parent: int) -> None:
+    """A job process's start: one torch thread, and exit as soon as ``parent`` is gone (even after
+    kill -9), so no orphaned worker goes on working; its unfinished job is resumed by the next run."""
+    import torch
+
+    torch.set_num_threads(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.2)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
+class ProcessExecutor:
+    """``workers`` spawned processes on this machine. ``remote``: let the callers treat the jobs as if
+    they ran elsewhere (what they do for Ray, here: the tests of that path run without Ray)."""
+
+    name = "process"
+
+    def __init__(self, workers: int, remote: bool = False) -> None:
+        self.workers = max(1, int(workers))
+        self.remote = remote
+        self._pool: ProcessPoolExecutor | None = None
+
+    def run(self, fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
+            on_wait: Callable[[], None] | None = None) -> Iterator[tuple[int, Any]]:
+        if not jobs:
+            return
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context("spawn"),
+                                             initializer=worker_start, initargs=(os.getpid(),))
+        pending = {self._pool.submit(fn, *args): i for i, args in enumerate(jobs)}
+        try:
+            while pending:
+                done, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                if on_wait is not None:
+                    on_wait()
+                for future in done:
+                    index = pending.pop(future)
+                    yield index, future.result()  # re-raises a job's error here
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+def ray_available() -> str | None:
+    """None when Ray can be imported, else why not (one sentence)."""
+    try:
+        import ray  # noqa: F401
+    except ImportError as exc:
+        return f"Ray is not installed ({exc}); install the extra: pip install -e .[ray]"
+    return None
+
+
+class RayExecutor:
+    """The tasks of a Ray cluster at ``address`` (``"local"``: a private cluster on this machine; None:
+    ``RAY_ADDRESS`` or a private one). One CPU per job."""
+
+    name = "ray"
+    remote = True
+
+    def __init__(self, address: str | None = None) -> None:
+        problem = ray_available()
+        if problem:
+            raise UsageError(f"--executor ray: {problem}")
+        import ray
+
+        import analysis
+        import study
+        import tips
+        from study.session import git_commit
+
+        env = dict(THREAD_ENV)
+        commit = git_commit()
+        if commit:
+            env["STUDY_GIT_COMMIT"] = commit  # the workers' copy of the code is not a git checkout
+        runtime_env = {"py_modules": [Path(m.__file__).parent for m in (tips, study, analysis)], "env_vars": env}
+        target = None if address in (None, "local") else address
+        try:
+            self._started_here = not ray.is_initialized()
+            if self._started_here:
+                ray.init(address=target, runtime_env=runtime_env, include_dashboard=False,
+                         log_to_driver=False, configure_logging=False)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise UsageError(f"--executor ray: cannot connect to the Ray cluster at {address or 'RAY_ADDRESS'}: "
+                             f"{exc}") from None
+        self._ray = ray
+        self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self.address = address
+
+    def run(self, fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
+            on_wait: Callable[[], None] | None = None) -> Iterator[tuple[int, Any]]:
+        ray = self._ray
+        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        pending = {remote.remote(*args): i for i, args in enumerate(jobs)}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+                if on_wait is not None:
+                    on_wait()
+                for ref in done:
+                    index = pending.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except ray.exceptions.RayTaskError as exc:
+                        cause = getattr(exc, "cause", None)
+                        raise (cause if isinstance(cause, BaseException) else exc) from None
+                    yield index, result
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+
+    def close(self) -> None:
+        if self._started_here and self._ray.is_initialized():
+            self._ray.shutdown()
+
+
+def make_executor(kind: str, workers: int, address: str | None = None) -> Executor:
+    """The executor named on the command line (``--executor process|ray [--address ADDR]``)."""
+    if kind == "process":
+        if address is not None:
+            raise UsageError("--address is for --executor ray; the process executor runs on this machine")
+        return ProcessExecutor(workers)
+    if kind == "ray":
+        return RayExecutor(address)
+    raise UsageError(f"--executor {kind!r}: expected one of {', '.join(EXECUTORS)}")
