@@ -7,15 +7,16 @@ what the results mean: the caller (the simulation, the power analysis, the basel
 - `ProcessExecutor`: ``workers`` spawned processes on this machine. A worker exits as soon as the
   process that started the pool is gone (even after kill -9), so no orphan goes on working.
 - `RayExecutor`: the tasks of a Ray cluster (``ray.init(address)``; ``"local"`` starts a private
-  one on this machine). The driver ships the code it runs (the ``tips``, ``study`` and ``analysis``
-  packages, as Ray ``py_modules``), so every node runs the same code; the third-party packages must
-  be installed on every node. Ray is an optional extra (``pip install -e .[ray]``). When the driver
+  one on this machine). The driver ships the code its jobs run (the packages it names, by default
+  ``tips`` and ``study``, as Ray ``py_modules``), so every node runs the same code; the third-party
+  packages must be installed on every node. Ray is an optional extra (``pip install -e .[ray]``). When the driver
   dies, Ray ends its tasks. `RayExecutor.remote` is True: a job may run on a machine that does not
   share this one's file system, so jobs there must not write files the caller relies on.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import threading
 import time
@@ -108,29 +109,35 @@ def ray_available() -> str | None:
     return None
 
 
+def package_dir(name: str) -> Path:
+    """The folder of the top-level package ``name`` (found, not imported)."""
+    spec = importlib.util.find_spec(name)
+    if spec is None or not spec.submodule_search_locations:
+        raise UsageError(f"--executor ray: cannot find the package {name!r} to send to the cluster")
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
 class RayExecutor:
     """The tasks of a Ray cluster at ``address`` (``"local"``: a private cluster on this machine; None:
-    ``RAY_ADDRESS`` or a private one). One CPU per job."""
+    ``RAY_ADDRESS`` or a private one). One CPU per job; ``packages``: the project's packages the jobs
+    import, sent to every node."""
 
     name = "ray"
     remote = True
 
-    def __init__(self, address: str | None = None) -> None:
+    def __init__(self, address: str | None = None, packages: Sequence[str] = ("tips", "study")) -> None:
         problem = ray_available()
         if problem:
             raise UsageError(f"--executor ray: {problem}")
         import ray
 
-        import analysis
-        import study
-        import tips
         from study.session import git_commit
 
         env = dict(THREAD_ENV)
         commit = git_commit()
         if commit:
             env["STUDY_GIT_COMMIT"] = commit  # the workers' copy of the code is not a git checkout
-        runtime_env = {"py_modules": [Path(m.__file__).parent for m in (tips, study, analysis)], "env_vars": env}
+        runtime_env = {"py_modules": [str(package_dir(name)) for name in packages], "env_vars": env}
         target = None if address in (None, "local") else address
         try:
             self._started_here = not ray.is_initialized()
@@ -171,12 +178,14 @@ class RayExecutor:
             self._ray.shutdown()
 
 
-def make_executor(kind: str, workers: int, address: str | None = None) -> Executor:
-    """The executor named on the command line (``--executor process|ray [--address ADDR]``)."""
+def make_executor(kind: str, workers: int, address: str | None = None,
+                  packages: Sequence[str] = ("tips", "study")) -> Executor:
+    """The executor named on the command line (``--executor process|ray [--address ADDR]``); ``packages``:
+    the project's packages its jobs import (sent to a Ray cluster)."""
     if kind == "process":
         if address is not None:
             raise UsageError("--address is for --executor ray; the process executor runs on this machine")
         return ProcessExecutor(workers)
     if kind == "ray":
-        return RayExecutor(address)
+        return RayExecutor(address, packages)
     raise UsageError(f"--executor {kind!r}: expected one of {', '.join(EXECUTORS)}")

@@ -16,19 +16,18 @@ from study.design import plan_table, plan_warnings
 from study.errors import UsageError
 from study.executors import EXECUTORS, make_executor
 from study.export import FORMATS, export_tables
-from study.location import locate_study
+from study.location import DEFAULT_PROTOCOL, default_protocol, locate_study
 from study.protocol import MAX_EPISODES, MAX_PARTICIPANT_ID, ProtocolError, list_protocols, load_protocol
 from study.simulation import SimulationProgress, run_simulated, simulate
 from study.status import participant_status
 from study_cli.output import console, out, print_progress, say
 
-DEFAULT_PROTOCOL = Path("protocols/demo.yaml")
-
 
 def add_study_options(p: argparse.ArgumentParser) -> None:
     """--protocol and --data-dir, as every command on a study takes them."""
-    p.add_argument("--protocol", type=Path, default=Path(os.environ.get("STUDY_PROTOCOL", DEFAULT_PROTOCOL)),
-                   help=f"protocol YAML (default: $STUDY_PROTOCOL or {DEFAULT_PROTOCOL})")
+    p.add_argument("--protocol", type=Path, default=None,
+                   help=f"protocol YAML (default: the protocol stored in --data-dir if given, else "
+                        f"$STUDY_PROTOCOL or {DEFAULT_PROTOCOL})")
     p.add_argument("--data-dir", help="data directory (default: the protocol's data_dir)")
 
 
@@ -53,8 +52,10 @@ positive = bounded(1, MAX_EPISODES)
 
 def cmd_run(args: argparse.Namespace) -> int:
     protocol, data_dir = locate_study(args.protocol, args.data_dir)
-    protocol.group_of(args.participant)
-    options = {"max_episodes": args.max_episodes, "redo": args.redo,
+    protocol.tasks_of(args.participant)
+    if args.task is not None:
+        protocol.group_index(args.participant, args.task)
+    options = {"task": args.task, "max_episodes": args.max_episodes, "redo": args.redo,
                "allow_protocol_change": args.allow_protocol_change, "progress": print_progress}
     if args.simulated:
         result = run_simulated(protocol, data_dir, args.participant, **options)
@@ -66,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                              "use --simulated for a simulated participant") from None
         result = run_in_browser(protocol, data_dir, args.participant, host=args.host, port=args.port,
                                 open_browser=not args.no_browser, say=say, **options)
-    out.print(f"participant {result.participant} (attempt {result.attempt}) completed: "
+    out.print(f"participant {result.participant}, {escape(result.task)} (attempt {result.attempt}) completed: "
               f"{escape(' -> '.join(result.conditions))}; data in {escape(str(data_dir))}")
     return 0
 
@@ -82,31 +83,35 @@ def add_executor_options(p: argparse.ArgumentParser) -> None:
 
 
 def time_left(seconds: float | None) -> str:
-    """'about 3 min left' (or 'estimating the time left' before the first participant has finished)."""
+    """'about 3 min left' (or 'estimating the time left' before the first set has finished)."""
     if seconds is None:
         return "estimating the time left"
     return f"about {seconds:.0f} s left" if seconds < 120 else f"about {seconds / 60:.0f} min left"
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    protocol, data_dir = locate_study(args.protocol, args.data_dir)
+    if args.protocol is None and args.data_dir is not None:
+        raise UsageError("study simulate needs the protocol file (--protocol): its workers load it")
+    protocol_path = args.protocol or default_protocol()
+    protocol, data_dir = locate_study(protocol_path, args.data_dir)
     ids = protocol.select_participants(args.participants)
+    n_sets = sum(p in set(ids) for p, _ in protocol.sets())
     executor = make_executor(args.executor, args.workers, args.address)
     try:
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TextColumn("{task.fields[left]}"), console=console, transient=False) as bar:
-            people = bar.add_task("participants", total=len(ids), left="estimating the time left")
+            people = bar.add_task("sets", total=n_sets, left="estimating the time left")
             episodes = bar.add_task("episodes done", total=None, left="")
 
             def show(p: SimulationProgress) -> None:
-                bar.update(people, completed=p.participants_done, left=time_left(p.seconds_left))
+                bar.update(people, completed=p.sets_done, left=time_left(p.seconds_left))
                 bar.update(episodes, completed=p.episodes_done)
 
-            seconds = simulate(args.protocol, data_dir, ids, executor=executor, max_episodes=args.max_episodes,
+            seconds = simulate(protocol_path, data_dir, ids, executor=executor, max_episodes=args.max_episodes,
                                allow_protocol_change=args.allow_protocol_change, on_progress=show)
     finally:
         executor.close()
-    out.print(f"simulated {len(ids)} participants in {seconds:.0f} s on {executor.name} "
+    out.print(f"simulated {len(ids)} participants ({n_sets} sets) in {seconds:.0f} s on {executor.name} "
               f"({executor.workers} at once); data in {escape(str(data_dir))}")
     return 0
 
@@ -148,7 +153,9 @@ def cmd_protocols(args: argparse.Namespace) -> int:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     p = load_protocol(args.path)
-    out.print(escape(f"{args.path}: valid protocol {p.name!r} ({len(p.participant_ids())} participants, "
+    n, sets = len(p.participant_ids()), len(p.sets())
+    people = f"{n} participants" + (f" in {sets} sets" if sets != n else "")
+    out.print(escape(f"{args.path}: valid protocol {p.name!r} ({people}, "
                      f"{len(p.conditions)} conditions), hash {p.hash()[:12]}"))
     return 0
 
@@ -174,6 +181,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run one participant through their conditions (resumes if interrupted)")
     add_study_options(p)
     p.add_argument("--participant", type=bounded(1, MAX_PARTICIPANT_ID), required=True)
+    p.add_argument("--task", help="the set to run, for a participant who does several tasks "
+                                  "(default: their next unfinished set)")
     p.add_argument("--simulated", action="store_true", help="a simulated participant instead of a person")
     p.add_argument("--max-episodes", type=positive, help="episodes per condition (default: the protocol's)")
     p.add_argument("--redo", action="store_true", help="run a completed participant again as a new attempt")
@@ -185,7 +194,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-browser", action="store_true", help="print the URL but do not open a browser")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("simulate", help="run simulated participants in parallel (each resumable)")
+    p = sub.add_parser("simulate", help="run every set of simulated participants in parallel (each resumable)")
     add_study_options(p)
     p.add_argument("--participants", default="all", help="'all' or ids and ranges like 1-8,12")
     add_executor_options(p)
@@ -193,7 +202,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--allow-protocol-change", action="store_true")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("status", help="completeness per participant and condition")
+    p = sub.add_parser("status", help="completeness per set (participant, task) and condition")
     add_study_options(p)
     p.set_defaults(func=cmd_status)
 
@@ -212,6 +221,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("path", type=Path)
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("plan", help="the counterbalancing assignment table")
+    p = sub.add_parser("plan", help="the counterbalancing assignment table, one row per set (participant, task)")
     add_study_options(p)
     p.set_defaults(func=cmd_plan)

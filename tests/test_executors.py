@@ -1,0 +1,201 @@
+"""Executors: the same data on a process pool, with the driver as the only writer, and on a real Ray cluster.
+
+The Ray tests start a real head on loopback (``ray start --head`` in a temporary directory, with
+RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 for head and driver so it binds to 127.0.0.1 only), run the real
+CLI against it, and stop it with SIGTERM. They are skipped, with the reason, where Ray is not installed.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from helpers import ROOT, assert_same_data, small_protocol, study
+
+from benchmarks.common import data_digests
+from study.executors import ProcessExecutor, ray_available
+from study.simulation import simulate
+from study.store import Store, export_set, import_set
+
+RAY_MISSING = ray_available()
+needs_ray = pytest.mark.skipif(RAY_MISSING is not None, reason=RAY_MISSING or "")
+LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+TASKS = [{"task": "cartpole", "participants": "1-3"},  # participant 2 does both tasks: two sets
+         {"task": "reacher", "participants": "2", "overrides": {"n_explore": 300, "fdm_epochs": 5, "max_steps": 60}}]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A protocol of 3 participants and 4 sets (participant 2 does CartPole and Reacher) and its run on
+    the process pool (workers writing the store)."""
+    root = tmp_path_factory.mktemp("executors")
+    protocol = small_protocol(root, episodes=2, name="exec", tasks=TASKS)
+    study("simulate", "--protocol", str(protocol), "--data-dir", str(root / "pool"), "--workers", "2")
+    return protocol, root / "pool"
+
+
+def test_the_driver_as_only_writer_stores_the_process_pools_data(tiny: tuple[Path, Path], tmp_path: Path) -> None:
+    protocol, reference = tiny
+    simulate(protocol, tmp_path / "driver", [1, 2, 3], executor=ProcessExecutor(2, remote=True))
+    assert_same_data(reference, tmp_path / "driver")
+    assert data_digests(reference) == data_digests(tmp_path / "driver")
+
+
+def test_a_participant_killed_half_way_is_finished_by_a_detached_job(tiny: tuple[Path, Path], tmp_path: Path) -> None:
+    """Partial data of a set (an interrupted episode, a running session, checkpoints) go to the job and
+    come back merged: the result equals the uninterrupted run, the interrupted episode kept."""
+    protocol, reference = tiny
+    data = tmp_path / "killed"
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", STUDY_DIE_AT="step:500")
+    killed = subprocess.run([sys.executable, "-m", "study_cli", "run", "--participant", "2", "--task", "reacher",
+                             "--simulated",
+                             "--protocol", str(protocol), "--data-dir", str(data)], cwd=ROOT, env=env,
+                            capture_output=True, text=True, timeout=600)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    simulate(protocol, data, [1, 2, 3], executor=ProcessExecutor(2, remote=True))
+    assert_same_data(reference, data)
+    db = sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True)
+    assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    def sessions(task: str) -> list[str]:
+        return [r[0] for r in db.execute("SELECT status FROM sessions WHERE participant = 2 AND task = ? ORDER BY id",
+                                         (task,))]
+
+    assert sessions("reacher") == ["interrupted", "completed"] and sessions("cartpole") == ["completed"]
+    assert db.execute("SELECT COUNT(*) FROM episodes WHERE status = 'interrupted'").fetchone()[0] == 1
+    assert db.execute("SELECT COUNT(*) FROM episodes WHERE status = 'running'").fetchone()[0] == 0
+
+
+def test_export_then_import_into_a_fresh_store_copies_every_row_and_checkpoint_of_the_set(
+        tiny: tuple[Path, Path], tmp_path: Path) -> None:
+    _, reference = tiny
+    source = Store(reference)
+    try:
+        data = export_set(source, 2, "reacher")
+        other = export_set(source, 2, "cartpole")
+    finally:
+        source.close()
+    copy = Store(tmp_path / "copy")
+    try:
+        import_set(copy, data, keep_ids=True)
+        again = export_set(copy, 2, "reacher")
+        assert export_set(copy, 2, "cartpole").count("episodes") == 0  # the other set stayed behind
+    finally:
+        copy.close()
+    assert again.rows == data.rows and again.files == data.files and data.files
+    assert all(path.startswith("checkpoints/p002/reacher/") for path in data.files)
+    assert not set(data.files) & set(other.files)
+    assert data.count("steps") > 0 and data.count("questionnaires") == 4
+    assert {r[data.columns["episodes"].index("task")] for r in data.rows["episodes"]} == {"reacher"}
+
+
+# ------------------------------------------------------------------------------------------------ Ray
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def ray_head() -> Iterator[str]:
+    """A Ray head on 127.0.0.1 with 2 CPUs in a temporary directory; its address."""
+    port = free_port()
+    temp = Path(tempfile.mkdtemp(prefix="ray-"))  # short: Ray's socket paths must stay under 108 characters
+    ray = Path(sys.executable).with_name("ray")
+    env = dict(os.environ, **LOOPBACK)
+    head = subprocess.Popen([str(ray), "start", "--head", "--block", "--port", str(port), "--num-cpus", "2",
+                             "--include-dashboard", "false", "--disable-usage-stats", "--temp-dir", str(temp)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.5)
+    else:
+        head.terminate()
+        pytest.fail("the Ray head did not start within 120 s")
+    try:
+        yield f"127.0.0.1:{port}"
+    finally:
+        head.send_signal(signal.SIGTERM)
+        head.wait(60)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+def ray_study(*args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", COLUMNS="200", **LOOPBACK)
+    return subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=600)
+
+
+@needs_ray
+def test_simulate_on_a_ray_cluster_stores_the_process_pools_data(tiny: tuple[Path, Path], ray_head: str,
+                                                                  tmp_path: Path) -> None:
+    protocol, reference = tiny
+    result = ray_study("simulate", "--protocol", str(protocol), "--data-dir", str(tmp_path / "ray"),
+                       "--executor", "ray", "--address", ray_head)
+    assert result.returncode == 0, result.stderr
+    assert "on ray (2 at once)" in result.stdout
+    assert_same_data(reference, tmp_path / "ray")
+    assert data_digests(reference) == data_digests(tmp_path / "ray")
+    db = sqlite3.connect(f"file:{tmp_path / 'ray' / 'study.db'}?mode=ro", uri=True)
+    assert {r[0] for r in db.execute("SELECT status FROM sessions")} == {"completed"}
+
+
+@needs_ray
+def test_a_killed_ray_driver_resumes_without_redoing_finished_sets(tiny: tuple[Path, Path], ray_head: str,
+                                                                           tmp_path: Path) -> None:
+    protocol, reference = tiny
+    data = tmp_path / "ray-killed"
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **LOOPBACK)
+    args = [sys.executable, "-m", "study_cli", "simulate", "--protocol", str(protocol), "--data-dir", str(data),
+            "--executor", "ray", "--address", ray_head]
+    driver = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    first = []
+    while time.time() < deadline and not first and driver.poll() is None:  # until one participant is written
+        time.sleep(0.2)
+        if (data / "study.db").exists():
+            with sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True, timeout=30) as db:
+                first = db.execute("SELECT participant, task, ended FROM attempts "
+                                   "WHERE status = 'completed'").fetchall()
+    driver.send_signal(signal.SIGKILL)
+    driver.wait(30)
+    assert first, "no set finished before the kill"
+    result = ray_study(*args[3:])
+    assert result.returncode == 0, result.stderr
+    assert_same_data(reference, data)
+    with sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True) as db:
+        assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        for participant, task, ended in first:  # finished before the kill: not run again
+            of_set = "WHERE participant = ? AND task = ?", (participant, task)
+            assert db.execute(f"SELECT COUNT(*) FROM sessions {of_set[0]}", of_set[1]).fetchone()[0] == 1
+            assert db.execute(f"SELECT ended FROM attempts {of_set[0]}", of_set[1]).fetchone()[0] == ended
+
+
+@needs_ray
+def test_a_ray_address_nobody_listens_on_is_one_error_line(tmp_path: Path) -> None:
+    protocol = small_protocol(tmp_path, participants=1, episodes=1)
+    result = ray_study("simulate", "--protocol", str(protocol), "--data-dir", str(tmp_path / "d"), "--executor", "ray",
+                       "--address", f"127.0.0.1:{free_port()}")
+    assert result.returncode == 2 and "cannot connect to the Ray cluster" in result.stderr, result.stderr
+
+
+def test_ray_options_need_the_ray_executor(tmp_path: Path) -> None:
+    protocol = small_protocol(tmp_path, participants=1, episodes=1)
+    result = study("simulate", "--protocol", str(protocol), "--data-dir", str(tmp_path / "d"), "--address",
+                   "127.0.0.1:1", check=False)
+    assert result.returncode == 2 and "--address is for --executor ray" in result.stderr
+    assert not (tmp_path / "d" / "study.db").exists()
