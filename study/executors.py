@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import socket
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -139,6 +140,8 @@ class RayExecutor:
             env["STUDY_GIT_COMMIT"] = commit  # the workers' copy of the code is not a git checkout
         runtime_env = {"py_modules": [str(package_dir(name)) for name in packages], "env_vars": env}
         target = None if address in (None, "local") else address
+        if target is not None:
+            _check_reachable(target)
         try:
             self._started_here = not ray.is_initialized()
             if self._started_here:
@@ -176,6 +179,20 @@ class RayExecutor:
     def close(self) -> None:
         if self._started_here and self._ray.is_initialized():
             self._ray.shutdown()
+
+
+def _check_reachable(address: str) -> None:
+    """A ``host:port`` address must accept a connection within a few seconds (Ray itself retries for
+    minutes); UsageError otherwise. Other forms (``auto``, ``ray://...``) are left to Ray."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit() or "/" in address:
+        return
+    try:
+        with socket.create_connection((host, int(port)), timeout=5):
+            pass
+    except OSError as exc:
+        raise UsageError(f"--executor ray: cannot connect to the Ray cluster at {address}: {exc.strerror or exc}; "
+                         "start it with `ray start --head` there (see README, 'More than one machine')") from None
 
 
 def make_executor(kind: str, workers: int, address: str | None = None,

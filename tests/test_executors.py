@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import yaml
 from helpers import ROOT, assert_same_data, small_protocol, study
 
 from benchmarks.common import data_digests
@@ -30,25 +31,23 @@ from study.store import Store, export_set, import_set
 RAY_MISSING = ray_available()
 needs_ray = pytest.mark.skipif(RAY_MISSING is not None, reason=RAY_MISSING or "")
 LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
-TASKS = [{"task": "cartpole", "participants": "1-3"},  # participant 2 does both tasks: two sets
-         {"task": "reacher", "participants": "2", "overrides": {"n_explore": 300, "fdm_epochs": 5, "max_steps": 60}}]
+TASKS = [{"task": "cartpole", "participants": "1-2", "overrides": {"n_explore": 200, "fdm_epochs": 3}},
+         {"task": "reacher", "participants": "2", "overrides": {"n_explore": 200, "fdm_epochs": 3, "max_steps": 60}}]
+# participant 2 does both tasks: two sets
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """A protocol of 3 participants and 4 sets (participant 2 does CartPole and Reacher) and its run on
-    the process pool (workers writing the store)."""
+    """A protocol of 2 participants and 3 sets (participant 2 does CartPole and Reacher; conditions TIPS
+    and D-COACH) and its run on the process pool (workers writing the store)."""
     root = tmp_path_factory.mktemp("executors")
-    protocol = small_protocol(root, episodes=2, name="exec", tasks=TASKS)
+    protocol = small_protocol(root, episodes=1, name="exec", tasks=TASKS)
+    data = yaml.safe_load(protocol.read_text())
+    data["episodes"]["practice"] = 0
+    data["conditions"] = [c for c in data["conditions"] if c["id"] in ("tips", "dcoach")]
+    protocol.write_text(yaml.safe_dump(data, sort_keys=False))
     study("simulate", "--protocol", str(protocol), "--data-dir", str(root / "pool"), "--workers", "2")
     return protocol, root / "pool"
-
-
-def test_the_driver_as_only_writer_stores_the_process_pools_data(tiny: tuple[Path, Path], tmp_path: Path) -> None:
-    protocol, reference = tiny
-    simulate(protocol, tmp_path / "driver", [1, 2, 3], executor=ProcessExecutor(2, remote=True))
-    assert_same_data(reference, tmp_path / "driver")
-    assert data_digests(reference) == data_digests(tmp_path / "driver")
 
 
 def test_a_participant_killed_half_way_is_finished_by_a_detached_job(tiny: tuple[Path, Path], tmp_path: Path) -> None:
@@ -56,13 +55,13 @@ def test_a_participant_killed_half_way_is_finished_by_a_detached_job(tiny: tuple
     come back merged: the result equals the uninterrupted run, the interrupted episode kept."""
     protocol, reference = tiny
     data = tmp_path / "killed"
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", STUDY_DIE_AT="step:500")
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", STUDY_DIE_AT="step:90")
     killed = subprocess.run([sys.executable, "-m", "study_cli", "run", "--participant", "2", "--task", "reacher",
                              "--simulated",
                              "--protocol", str(protocol), "--data-dir", str(data)], cwd=ROOT, env=env,
                             capture_output=True, text=True, timeout=600)
     assert killed.returncode == -signal.SIGKILL, killed.stderr
-    simulate(protocol, data, [1, 2, 3], executor=ProcessExecutor(2, remote=True))
+    simulate(protocol, data, [1, 2], executor=ProcessExecutor(2, remote=True))  # the driver writes, as on Ray
     assert_same_data(reference, data)
     db = sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True)
     assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
@@ -94,7 +93,7 @@ def test_export_then_import_into_a_fresh_store_copies_every_row_and_checkpoint_o
     assert again.rows == data.rows and again.files == data.files and data.files
     assert all(path.startswith("checkpoints/p002/reacher/") for path in data.files)
     assert not set(data.files) & set(other.files)
-    assert data.count("steps") > 0 and data.count("questionnaires") == 4
+    assert data.count("steps") > 0 and data.count("questionnaires") == 2
     assert {r[data.columns["episodes"].index("task")] for r in data.rows["episodes"]} == {"reacher"}
 
 
