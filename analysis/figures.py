@@ -276,3 +276,31 @@ def inline_svg(svg: str, prefix: str, alt: str) -> str:
     svg = re.sub(r"<svg\b([^>]*)>", lambda m: f'<svg{m.group(1)} role="img" aria-labelledby="{prefix}-title">'
                  + title, svg, count=1)
     return svg
+
+
+@_styled
+def power_figure(table: pd.DataFrame, title: str) -> Figure:
+    """Power against N for one test (``table``: `analysis.power.power_table` rows of that test): one
+    panel per task, one line per comparison, whiskers = the Clopper-Pearson interval; the dotted line
+    is 0.8, the dashed one alpha."""
+    tasks = list(dict.fromkeys(table["task"]))
+    fig = _figure(1.6 * max(len(tasks), 1) + 0.4)
+    axes = fig.subplots(max(len(tasks), 1), 1, squeeze=False, sharex=True)[:, 0]
+    for ax, task in zip(axes, tasks, strict=False):
+        rows = table[table["task"] == task]
+        for comparison, g in rows.groupby("comparison", sort=False):
+            g = g.sort_values("n")
+            ax.errorbar(g["n"], g["power"], yerr=[g["power"] - g["ci_low"], g["ci_high"] - g["power"]],
+                        marker="o", markersize=2.5, label=str(comparison))
+        design = rows["design_n"].dropna()
+        if len(design):
+            ax.axvline(float(design.iloc[0]), color="#999999", linewidth=0.6, linestyle="-.")
+        ax.axhline(0.8, color="#999999", linewidth=0.5, linestyle=":")
+        ax.axhline(float(rows["alpha"].iloc[0]), color="#999999", linewidth=0.5, linestyle="--")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_ylabel(f"{task_name(task)}\npower")
+        if rows["comparison"].nunique() > 1:
+            ax.legend(loc="upper left", fontsize=6, handlelength=1.0)
+    axes[-1].set_xlabel("Sets per task (N)")
+    axes[0].set_title(title)
+    return fig

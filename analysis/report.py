@@ -34,6 +34,7 @@ from analysis import data_quality, metrics, paper_vs_data
 from analysis import figures as fig
 from analysis import stats as st
 from analysis.load import StudyData, load_study
+from analysis.power import power_section
 from analysis.report_text import MEASURE_NAMES, Cohort, methods_text, results_text
 from analysis.sections import ReportSection
 from study import design
@@ -194,7 +195,8 @@ def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir
     phase("figures")
 
     say("writing the report")
-    context = report_context(data, m, results, figures, baseline_note, seed=seed)
+    power = power_section(out, data.protocol)
+    context = report_context(data, m, results, figures, baseline_note, seed=seed, sections=[power] if power else [])
     path = render(context, out)
     phase("render")
     notes = [*data.warnings, baseline_note] if baseline_note else list(data.warnings)
@@ -332,7 +334,7 @@ def _alt_final(curves: pd.DataFrame, protocol: Protocol) -> str:
 
 
 def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResult], figures: list[FigureBlock],
-                   baseline_note: str, *, seed: int) -> dict[str, Any]:
+                   baseline_note: str, *, seed: int, sections: Sequence[ReportSection] = ()) -> dict[str, Any]:
     """Everything the template shows, formatted."""
     protocol = data.protocol
     names = metrics.series_names(protocol)
@@ -362,7 +364,8 @@ def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResu
             "table": statistics_table(main, f"stats-{slug}", ANALYSIS_TITLES.get(analysis, analysis)),
             "secondary": statistics_table(extra, f"stats-{slug}-secondary", "secondary, parametric") if extra
             else None})
-    extra = [section_context(sec) for sec in (data_quality.section(data, m), paper_vs_data.section(data, m))]
+    extra = [section_context(sec) for sec in (data_quality.section(data, m), paper_vs_data.section(data, m),
+                                                *sections)]
     tables.update({t.id: t for sec in extra for t in sec["tables"]})
     return {
         "extra_sections": extra,
@@ -380,8 +383,9 @@ def section_context(section: ReportSection) -> dict[str, Any]:
     """A section built outside this module (`analysis.sections`), with its tables as report tables."""
     tables = [Table.from_frame(t.id, t.caption, t.frame, t.columns, t.digits, t.note, t.group_by)
               for t in section.tables]
+    figures = [Markup(fig.inline_svg(svg, f"{section.id}-{i}", alt)) for i, (svg, alt) in enumerate(section.figures)]
     return {"id": section.id, "title": section.title, "place": section.place, "paragraphs": section.paragraphs,
-            "points": section.items, "tables": tables}
+            "points": section.items, "tables": tables, "figures": figures}
 
 
 def overview(data: StudyData) -> list[tuple[str, str]]:

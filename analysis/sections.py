@@ -29,7 +29,7 @@ class SectionTable:
 
 @dataclass
 class ReportSection:
-    """A titled part of the report: paragraphs, a list of points, tables."""
+    """A titled part of the report: paragraphs, a list of points, tables, figures ((SVG text, alt text))."""
 
     id: str
     title: str
@@ -37,3 +37,4 @@ class ReportSection:
     paragraphs: list[str] = field(default_factory=list)
     items: list[str] = field(default_factory=list)
     tables: list[SectionTable] = field(default_factory=list)
+    figures: list[tuple[str, str]] = field(default_factory=list)

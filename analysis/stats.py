@@ -380,14 +380,16 @@ def learning_curve_model(curves: pd.DataFrame, *, task: str, a: str = "tips", b:
 
 
 def order_effects(long: pd.DataFrame, *, task: str, measure: str, seed: int = 0,
-                  min_n: int = MIN_N) -> list[TestResult]:
+                  min_n: int = MIN_N, exploratory: bool = True) -> list[TestResult]:
     """Does the position in the sequence (1-based) predict ``value``? The exact Friedman test over
-    positions (participants x position), and an exploratory MixedLM value ~ position + C(condition) with a
-    random intercept (the position slope)."""
+    positions (participants x position), and (``exploratory``) an exploratory MixedLM value ~ position +
+    C(condition) with a random intercept (the position slope)."""
     wide = complete_wide(long, columns="position")
     fr = friedman(wide, task=task, analysis="order effects", measure=measure, seed=seed, min_n=min_n,
                   comparison="positions 1-" + str(wide.shape[1]))
     _single(fr, f"{task}: {measure}, order (Friedman)", "none (one test)")
+    if not exploratory:
+        return [fr]
     mm = TestResult(task, "order effects", measure, "linear mixed model", "position (slope per position)",
                     int(long["participant"].nunique()), exploratory=True)
     d = long.dropna(subset=["value", "position"]).copy()
@@ -465,14 +467,15 @@ def paired_measures(wide: pd.DataFrame, a: str, b: str, measures: Sequence[str],
 
 def study_statistics(summary: pd.DataFrame, tlx: pd.DataFrame, curves: pd.DataFrame, performance: pd.DataFrame,
                      protocol, *, seed: int = 0, min_n: int = MIN_N,
-                     baselines_planned: bool = False) -> list[TestResult]:
+                     baselines_planned: bool = False, exploratory: bool = True) -> list[TestResult]:
     """Every test of the report, per task: performance across conditions (omnibus, pairs and, when
     ``baselines_planned``, TIPS vs BC* and GAIL* in the same family), learning speed TIPS vs D-COACH
     (sign-flip test; mixed model, exploratory), feedback rate TIPS vs D-COACH, raw (and weighted) TLX
     across conditions, TLX subscales TIPS vs D-COACH, and order effects on performance and raw TLX.
 
     ``summary``, ``tlx``, ``curves`` and ``performance`` are `analysis.metrics`' condition_summary,
-    tlx_scores, learning_curves and performance_long frames.
+    tlx_scores, learning_curves and performance_long frames. ``exploratory``: also the mixed models
+    (labelled exploratory: their p values are not valid with this few participants).
     """
     from analysis.metrics import SUBSCALE_TITLES, series_names, series_order, task_order
 
@@ -496,7 +499,8 @@ def study_statistics(summary: pd.DataFrame, tlx: pd.DataFrame, curves: pd.DataFr
             c = c.dropna(subset=["method"])
             slope = slope_difference(c, task=task, names=names, **kw)
             results.append(_single(slope, f"{task}: learning speed", "none (one test)"))
-            results += learning_curve_model(c, task=task, names=names, min_n=min_n)
+            if exploratory:
+                results += learning_curve_model(c, task=task, names=names, min_n=min_n)
             wide = s.pivot_table(index="participant", columns="condition", values="feedback_rate", aggfunc="mean")
             wil, tt = pairwise(wide, [(tips, dcoach)], task=task, analysis="teaching", measure="feedback_rate",
                                names=names, min_n=min_n)
@@ -513,7 +517,9 @@ def study_statistics(summary: pd.DataFrame, tlx: pd.DataFrame, curves: pd.DataFr
                 index="participant", columns="condition", values=measures, aggfunc="mean")
             results += paired_measures(wide, tips, dcoach, measures, task=task, analysis="TLX subscales",
                                        names=names, family="TLX subscales", min_n=min_n)
-        results += order_effects(perf.dropna(subset=["value"]), task=task, measure="performance", **kw)
+        results += order_effects(perf.dropna(subset=["value"]), task=task, measure="performance",
+                                 exploratory=exploratory, **kw)
         if len(t):
-            results += order_effects(t.rename(columns={"raw_tlx": "value"}), task=task, measure="raw_tlx", **kw)
+            results += order_effects(t.rename(columns={"raw_tlx": "value"}), task=task, measure="raw_tlx",
+                                     exploratory=exploratory, **kw)
     return results

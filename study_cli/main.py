@@ -18,11 +18,11 @@ from study.protocol import ProtocolError
 from study.session import StudyInterrupted
 from study.store import StoreError
 from study.tlx import TlxError
-from study_cli import analysis_commands, import_commands, study_commands
+from study_cli import analysis_commands, import_commands, power_commands, study_commands
 from study_cli.output import console
 from tips.tasks import TaskConfigError
 
-GROUPS = (study_commands, import_commands, analysis_commands)
+GROUPS = (study_commands, import_commands, analysis_commands, power_commands)
 USER_ERRORS = (UsageError, ProtocolError, StoreError, TaskConfigError, TlxError, LayoutError)
 
 
