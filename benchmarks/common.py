@@ -82,3 +82,63 @@ def data_digests(data_dir: Path) -> dict[str, str]:
         kept = kept.sort_values(list(kept.columns), kind="stable")
         out[name] = hashlib.sha256(kept.to_csv(index=False).encode()).hexdigest()
     return out
+
+
+LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}  # with this, a one-machine Ray cluster binds to 127.0.0.1
+
+
+def free_port() -> int:
+    """A TCP port nobody listens on at the moment, on 127.0.0.1."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class LocalRayHead:
+    """A real Ray head on loopback (``ray start --head --block`` in a short temporary directory) with
+    ``num_cpus`` CPUs, for benchmarks and tests: ``with LocalRayHead(2) as address: ...``; stopped by
+    SIGTERM. Drivers need `LOOPBACK` in their environment too."""
+
+    def __init__(self, num_cpus: int, timeout: float = 120.0) -> None:
+        self.num_cpus, self.timeout = num_cpus, timeout
+
+    def __enter__(self) -> str:
+        import shutil
+        import socket
+        import subprocess
+        import sys
+        import tempfile
+        import time
+
+        self.port = free_port()
+        self.temp = Path(tempfile.mkdtemp(prefix="ray-"))  # short: Ray's socket paths stay under 108 characters
+        ray = Path(sys.executable).with_name("ray")
+        self.process = subprocess.Popen(
+            [str(ray), "start", "--head", "--block", "--port", str(self.port), "--num-cpus", str(self.num_cpus),
+             "--include-dashboard", "false", "--disable-usage-stats", "--temp-dir", str(self.temp)],
+            env=dict(os.environ, **LOOPBACK), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.time() + self.timeout
+        while time.time() < deadline and self.process.poll() is None:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", self.port)) == 0:
+                    return f"127.0.0.1:{self.port}"
+            time.sleep(0.5)
+        self.__exit__()
+        shutil.rmtree(self.temp, ignore_errors=True)
+        raise RuntimeError(f"the Ray head did not start within {self.timeout:.0f} s")
+
+    def __exit__(self, *exc: object) -> None:
+        import shutil
+        import signal
+        import subprocess
+
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(60)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(10)
+        shutil.rmtree(self.temp, ignore_errors=True)

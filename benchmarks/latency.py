@@ -2,7 +2,7 @@
 
 Measures p50/p99 of (a) one inverse-dynamics call at the task's N_a, (b) one full TIPS step with
 feedback (action choice + immediate + replay updates), (c) one step without feedback, (d) the raw
-``env.step``. Bar: (b) p99 <= 10 ms on every task, single torch thread.
+``env.step``. Bar: (b) p99 <= 3 ms on every task at its default settings, single torch thread.
 
     python -m benchmarks.latency [--reps 1000] [--tasks cartpole,reacher,lunarlander]
 
@@ -23,7 +23,7 @@ from tips.agents import TipsAgent
 from tips.feedback import NO_FEEDBACK, Feedback
 from tips.tasks import TASKS, get_task
 
-BAR_MS = 10.0
+BAR_MS = 3.0
 
 
 def timed(fn, reps: int) -> np.ndarray:

@@ -1,22 +1,27 @@
-"""What the runner and the store cost: `study simulate` against bare agent + env stepping.
+"""What the runner and the store cost, and how long a whole simulated study takes on each executor.
 
 1. ``study simulate`` (the real CLI) of the whole protocol into a fresh data directory, once per
-   worker count (default 1 and 2);
-2. the same work without runner or store, in one process: for every participant and condition
-   the same agent, simulated teacher, environment seeds and number of episodes (read from the
-   1-worker run), with the policy evaluations, but no SQLite, no checkpoints, no progress;
-   the bare returns are checked against the stored ones, so both did exactly the same work;
-3. ratio runner / bare (goal: at most 1.15 with one worker), and database size per participant;
-4. every worker count's stored data (every table without clock columns) equal to the first one's.
+   executor (default: the process pool and Ray, on a real Ray head started here on loopback with as
+   many CPUs as workers) and worker count (default 1 and 2);
+2. the same work without runner or store, in one process: for every set and condition the same
+   agent, simulated teacher, environment seeds and number of episodes (read from the first run),
+   with the policy evaluations, but no SQLite, no checkpoints, no progress; the bare returns are
+   checked against the stored ones, so both did exactly the same work;
+3. ratio runner / bare with one worker on the process pool (bar: at most 1.05), and database size
+   per set; bar: the whole study in at most 150 s on 2 workers of the process pool;
+4. every run's stored data (every table without clock columns) equal to the first one's.
 
     python -m benchmarks.runner [--protocol protocols/tips-corl2020.yaml] [--workers 1,2]
+                                [--executors process,ray]
 
-Exits 1 when a bar fails: the ratio, equal data for every worker count, the replay matching the store.
+Exits 1 when a bar fails: the ratio, the wall time, equal data for every run, the replay matching
+the store. Timings depend on the machine (and on whatever else runs on it).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import subprocess
 import sys
@@ -38,23 +43,29 @@ from tips.agents import make_agent
 from tips.rollout import Evaluator
 
 ROOT = Path(__file__).resolve().parents[1]
-GOAL = 1.15
+GOAL = 1.05
+WALL_GOAL_S = 150.0
 
 
-def simulate(protocol: Path, data_dir: Path, workers: int) -> float:
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1")
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "study_cli", "simulate", "--protocol", str(protocol), "--data-dir",
-                    str(data_dir), "--workers", str(workers)], cwd=ROOT, env=env, check=True,
-                   stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+def simulate(protocol: Path, data_dir: Path, workers: int, executor: str = "process") -> float:
+    """Wall seconds of the real ``study simulate`` (Ray: on a head of ``workers`` CPUs started here)."""
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **common.LOOPBACK)
+    args = [sys.executable, "-m", "study_cli", "simulate", "--protocol", str(protocol), "--data-dir", str(data_dir),
+            "--workers", str(workers), "--executor", executor]
+    head = common.LocalRayHead(workers) if executor == "ray" else contextlib.nullcontext()
+    with head as address:
+        t0 = time.perf_counter()
+        subprocess.run(args + (["--address", address] if address else []), cwd=ROOT, env=env, check=True,
+                       stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
 
 
-def bare_participant(protocol, pid: int, stored: dict[str, list[float]]) -> tuple[int, list[str]]:
-    """Replay one participant's work without the runner; return the step count and any mismatches."""
-    a = design.assign(protocol, pid)
-    task = protocol.make_task(pid)
-    participant = simulated_participant(protocol, pid)
+def bare_participant(protocol, pid: int, stored: dict[str, list[float]], task_name: str | None = None
+                     ) -> tuple[int, list[str]]:
+    """Replay one set's work without the runner; return the step count and any mismatches."""
+    a = design.assign(protocol, pid, task_name)
+    task = protocol.make_task(pid, task_name)
+    participant = simulated_participant(protocol, pid, a.task)
     blocks = ([(None, -1)] if protocol.episodes.practice else []) + [
         (protocol.condition(c), i) for i, c in enumerate(a.conditions)]
     steps, mismatches = 0, []
@@ -87,7 +98,7 @@ def bare_participant(protocol, pid: int, stored: dict[str, list[float]]) -> tupl
             returns.append(total)
             steps += t
         if not np.allclose(returns, stored[info.condition]):
-            mismatches.append(f"participant {pid} {info.condition}")
+            mismatches.append(f"participant {pid} ({a.task}) {info.condition}")
     return steps, mismatches
 
 
@@ -95,58 +106,69 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
     parser.add_argument("--workers", default="1,2")
+    parser.add_argument("--executors", default="process,ray", help="comma-separated: process, ray")
     parser.add_argument("--keep", type=Path, help="keep the data directories under this folder")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("runner.json"))
     args = parser.parse_args()
     common.single_thread()
     protocol = load_protocol(args.protocol)
     base = args.keep or Path(tempfile.mkdtemp(prefix="study-bench-"))
-    timings: dict[int, float] = {}
-    for w in (int(x) for x in args.workers.split(",")):
-        data = base / f"workers-{w}"
-        timings[w] = simulate(args.protocol, data, w)
-        print(f"study simulate --workers {w}: {timings[w]:.1f} s", flush=True)
-    first = base / f"workers-{min(timings)}"
+    timings: dict[tuple[str, int], float] = {}
+    for executor in args.executors.split(","):
+        for w in (int(x) for x in args.workers.split(",")):
+            data = base / f"{executor}-workers-{w}"
+            timings[(executor, w)] = simulate(args.protocol, data, w, executor)
+            print(f"study simulate --executor {executor} --workers {w}: {timings[(executor, w)]:.1f} s", flush=True)
+    first_key = next(iter(timings))
+    first = base / f"{first_key[0]}-workers-{first_key[1]}"
     tables = load_tables(first)
-    stored: dict[int, dict[str, list[float]]] = {}
-    for r in tables["episodes"].sort_values(["participant", "condition", "episode"]).itertuples():
-        stored.setdefault(r.participant, {}).setdefault(r.condition, []).append(r._asdict()["return"])
+    stored: dict[tuple[int, str], dict[str, list[float]]] = {}
+    for r in tables["episodes"].sort_values(["participant", "task", "condition", "episode"]).to_dict("records"):
+        stored.setdefault((r["participant"], r["task"]), {}).setdefault(r["condition"], []).append(r["return"])
     n_steps_db = len(tables["steps"])
     reference = common.data_digests(first)
-    same = {w: common.data_digests(base / f"workers-{w}") == reference for w in timings}
+    same = {k: common.data_digests(base / f"{k[0]}-workers-{k[1]}") == reference for k in timings}
     t0 = time.perf_counter()
     steps, mismatches = 0, []
-    for pid in protocol.participant_ids():
-        stored[pid].setdefault(PRACTICE, [])
-        s, m = bare_participant(protocol, pid, stored[pid])
+    for pid, task in protocol.sets():
+        stored.setdefault((pid, task), {}).setdefault(PRACTICE, [])
+        s, m = bare_participant(protocol, pid, stored[(pid, task)], task)
         steps += s
         mismatches += m
     bare = time.perf_counter() - t0
     size = (first / "study.db").stat().st_size
     checkpoints = sum(p.stat().st_size for p in (first / "checkpoints").rglob("*") if p.is_file())
-    n = len(protocol.participant_ids())
-    rows = [[f"study simulate, {w} worker{'s' if w > 1 else ''}", f"{t:.1f}", f"{t / bare:.3f}",
-             "yes" if same[w] else "NO"] for w, t in sorted(timings.items())]
+    n = len(protocol.sets())
+    label = f"{first_key[0]}, {first_key[1]} worker{'s' if first_key[1] > 1 else ''}"
+    rows = [[f"study simulate, {e}, {w} worker{'s' if w > 1 else ''}", f"{t:.1f}", f"{t / bare:.3f}",
+             "yes" if same[(e, w)] else "NO"] for (e, w), t in timings.items()]
     rows.append(["bare agent + teacher + env steps, 1 process", f"{bare:.1f}", "1.000", ""])
     print()
-    print(common.table(["run", "wall s", "ratio to bare", f"data equal to {min(timings)} worker(s)"], rows))
-    print(f"\n{n} participants, {steps} steps ({n_steps_db} stored), "
-          f"database {size / 1e6:.1f} MB ({size / n / 1e6:.2f} MB per participant), "
+    print(common.table(["run", "wall s", "ratio to bare", f"data equal to {label}"], rows))
+    print(f"\n{n} sets, {steps} steps ({n_steps_db} stored), "
+          f"database {size / 1e6:.1f} MB ({size / n / 1e6:.2f} MB per set), "
           f"checkpoints kept {checkpoints / 1e6:.1f} MB")
     bars = [common.Bar(f"bare replay reproduces every stored return ({len(mismatches)} mismatches: "
                        f"{', '.join(mismatches) or 'none'})", not mismatches)]
-    bars += [common.Bar(f"{w} workers store the same data as {min(timings)}", same[w]) for w in sorted(timings)
-             if w != min(timings)]
-    if 1 in timings:
-        bars.append(common.Bar(f"1 worker / bare = {timings[1] / bare:.3f} <= {GOAL}", timings[1] / bare <= GOAL))
+    bars += [common.Bar(f"{e} with {w} workers stores the same data as {label}", same[(e, w)])
+             for e, w in timings if (e, w) != first_key]
+    if ("process", 1) in timings:
+        ratio = timings[("process", 1)] / bare
+        bars.append(common.Bar(f"process pool, 1 worker / bare = {ratio:.3f} <= {GOAL}", ratio <= GOAL))
+    if ("process", 2) in timings:
+        wall = timings[("process", 2)]
+        bars.append(common.Bar(f"whole study on 2 workers (process pool) {wall:.0f} s <= {WALL_GOAL_S:.0f} s",
+                               wall <= WALL_GOAL_S))
     print()
     code = common.exit_code(bars)
-    common.write_json(args.out, {"protocol": str(args.protocol), "participants": n, "steps": steps,
-                                 "simulate_seconds": timings, "bare_seconds": bare,
-                                 "ratio_1_worker": timings.get(1, float("nan")) / bare,
-                                 "db_bytes": size, "db_bytes_per_participant": size / n,
+    common.write_json(args.out, {"protocol": str(args.protocol), "sets": n, "steps": steps,
+                                 "simulate_seconds": {f"{e}-{w}": t for (e, w), t in timings.items()},
+                                 "bare_seconds": bare,
+                                 "ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
+                                 "db_bytes": size, "db_bytes_per_set": size / n,
                                  "checkpoint_bytes": checkpoints, "mismatches": mismatches,
-                                 "same_data": same, "bars": [{"text": b.text, "met": b.met} for b in bars]})
+                                 "same_data": {f"{e}-{w}": v for (e, w), v in same.items()},
+                                 "bars": [{"text": b.text, "met": b.met} for b in bars]})
     return code
 
 

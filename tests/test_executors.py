@@ -8,13 +8,10 @@ CLI against it, and stop it with SIGTERM. They are skipped, with the reason, whe
 from __future__ import annotations
 
 import os
-import shutil
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,14 +20,13 @@ import pytest
 import yaml
 from helpers import ROOT, assert_same_data, small_protocol, study
 
-from benchmarks.common import data_digests
+from benchmarks.common import LOOPBACK, LocalRayHead, data_digests, free_port
 from study.executors import ProcessExecutor, ray_available
 from study.simulation import simulate
 from study.store import Store, export_set, import_set
 
 RAY_MISSING = ray_available()
 needs_ray = pytest.mark.skipif(RAY_MISSING is not None, reason=RAY_MISSING or "")
-LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 TASKS = [{"task": "cartpole", "participants": "1-2", "overrides": {"n_explore": 200, "fdm_epochs": 3}},
          {"task": "reacher", "participants": "2", "overrides": {"n_explore": 200, "fdm_epochs": 3, "max_steps": 60}}]
 # participant 2 does both tasks: two sets
@@ -100,37 +96,11 @@ def test_export_then_import_into_a_fresh_store_copies_every_row_and_checkpoint_o
 # ------------------------------------------------------------------------------------------------ Ray
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture(scope="module")
 def ray_head() -> Iterator[str]:
     """A Ray head on 127.0.0.1 with 2 CPUs in a temporary directory; its address."""
-    port = free_port()
-    temp = Path(tempfile.mkdtemp(prefix="ray-"))  # short: Ray's socket paths must stay under 108 characters
-    ray = Path(sys.executable).with_name("ray")
-    env = dict(os.environ, **LOOPBACK)
-    head = subprocess.Popen([str(ray), "start", "--head", "--block", "--port", str(port), "--num-cpus", "2",
-                             "--include-dashboard", "false", "--disable-usage-stats", "--temp-dir", str(temp)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                break
-        time.sleep(0.5)
-    else:
-        head.terminate()
-        pytest.fail("the Ray head did not start within 120 s")
-    try:
-        yield f"127.0.0.1:{port}"
-    finally:
-        head.send_signal(signal.SIGTERM)
-        head.wait(60)
-        shutil.rmtree(temp, ignore_errors=True)
+    with LocalRayHead(2) as address:
+        yield address
 
 
 def ray_study(*args: str) -> subprocess.CompletedProcess:
