@@ -12,7 +12,7 @@
 4. every run's stored data (every table without clock columns) equal to the first one's.
 
     python -m benchmarks.runner [--protocol protocols/tips-corl2020.yaml] [--workers 1,2]
-                                [--executors process,ray]
+                                [--executors process,ray] [--runs process:1,process:2,ray:2]
 
 Exits 1 when a bar fails: the ratio, the wall time, equal data for every run, the replay matching
 the store. Timings depend on the machine (and on whatever else runs on it).
@@ -107,6 +107,7 @@ def main() -> int:
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
     parser.add_argument("--workers", default="1,2")
     parser.add_argument("--executors", default="process,ray", help="comma-separated: process, ray")
+    parser.add_argument("--runs", help="instead of every executor x worker count: e.g. process:1,process:2,ray:2")
     parser.add_argument("--keep", type=Path, help="keep the data directories under this folder")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("runner.json"))
     args = parser.parse_args()
@@ -114,11 +115,12 @@ def main() -> int:
     protocol = load_protocol(args.protocol)
     base = args.keep or Path(tempfile.mkdtemp(prefix="study-bench-"))
     timings: dict[tuple[str, int], float] = {}
-    for executor in args.executors.split(","):
-        for w in (int(x) for x in args.workers.split(",")):
-            data = base / f"{executor}-workers-{w}"
-            timings[(executor, w)] = simulate(args.protocol, data, w, executor)
-            print(f"study simulate --executor {executor} --workers {w}: {timings[(executor, w)]:.1f} s", flush=True)
+    runs = ([(e, int(w)) for e, w in (r.split(":") for r in args.runs.split(","))] if args.runs else
+            [(e, int(w)) for e in args.executors.split(",") for w in args.workers.split(",")])
+    for executor, w in runs:
+        data = base / f"{executor}-workers-{w}"
+        timings[(executor, w)] = simulate(args.protocol, data, w, executor)
+        print(f"study simulate --executor {executor} --workers {w}: {timings[(executor, w)]:.1f} s", flush=True)
     first_key = next(iter(timings))
     first = base / f"{first_key[0]}-workers-{first_key[1]}"
     tables = load_tables(first)
