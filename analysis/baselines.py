@@ -30,7 +30,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -41,6 +41,9 @@ from study.store import PRACTICE, RECORDING
 from study.tables import EPISODE_KEY
 from tips.agents.gail import GAILConfig
 from tips.tasks import Task
+
+if TYPE_CHECKING:
+    from study.executors import Executor
 
 CODE_VERSION = "baselines-1"  # bump when training or evaluation changes: old cache entries stop matching
 SUCCESSFUL = "successful episodes"
@@ -181,6 +184,7 @@ def _worker_init() -> None:
 
 def _train(job: _Job) -> dict[str, Any]:
     """Train and evaluate each candidate of one participant and method (runs in a worker)."""
+    _worker_init()
     from tips.agents.bc import train_bc
     from tips.agents.gail import train_gail
     from tips.rollout import Evaluator
@@ -230,12 +234,13 @@ def _read_cache(path: Path, key: str) -> dict[str, Any] | None:
 
 def compute_baselines(protocol: Protocol, tables: dict[str, pd.DataFrame], cache_dir: Path, workers: int = 2,
                       progress: Callable[[str], None] | None = None, settings: BaselineSettings | None = None,
-                      data_dir: Path | None = None) -> pd.DataFrame:
+                      data_dir: Path | None = None, executor: Executor | None = None) -> pd.DataFrame:
     """One row per set (participant, task; latest attempt) and method (bc, gail): the reported baseline.
 
     ``tables``: `study.tables.load_tables` of the study (with steps). ``settings`` default to the
-    protocol's. Candidates not in ``cache_dir`` are trained on ``workers`` processes (0: in this
-    process); ``progress`` gets one line per finished set and method. ``data_dir``, when
+    protocol's. Candidates not in ``cache_dir`` are trained on ``executor`` (a process pool or a Ray
+    cluster: `study.executors`; the results are written to the cache here), else on ``workers``
+    processes (0: in this process); ``progress`` gets one line per finished set and method. ``data_dir``, when
     given, is checked not to contain ``cache_dir``. Columns: `COLUMNS`; ``status`` is "ok" or why
     there is no baseline (then the counts say why); ``return_state`` / ``return_action`` are NaN for a
     space without data; ``seconds`` is the training and evaluation time of both candidates when they
@@ -322,7 +327,10 @@ def compute_baselines(protocol: Protocol, tables: dict[str, pd.DataFrame], cache
         say(f"participant {job.participant} ({job.task.name}) {job.method}: trained ({done}/{len(todo)}), "
             f"return {best['return_mean']:.1f}")
 
-    if todo and workers <= 0:
+    if todo and executor is not None:
+        for i, (index, result) in enumerate(executor.run(_train, [(job,) for job, _, _ in todo]), start=1):
+            finished(*todo[index], result, i)
+    elif todo and workers <= 0:
         for i, (job, key, path) in enumerate(todo, start=1):
             finished(job, key, path, _train(job), i)
     elif todo:

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jinja2
 import numpy as np
@@ -39,6 +39,9 @@ from analysis.report_text import MEASURE_NAMES, Cohort, methods_text, results_te
 from analysis.sections import ReportSection
 from study import design
 from study.protocol import Protocol
+
+if TYPE_CHECKING:
+    from study.executors import Executor
 
 TEMPLATES = Path(__file__).parent / "templates"
 DASH = "–"
@@ -153,8 +156,9 @@ class Report:
 
 def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir: Path | str | None = None, *,
                  skip_baselines: bool = False, workers: int = 2, progress: Progress | None = None,
-                 seed: int = 0) -> Report:
-    """Load, compute, test, draw and render; returns the page's path and the phases' timings (s)."""
+                 seed: int = 0, executor: Executor | None = None) -> Report:
+    """Load, compute, test, draw and render; returns the page's path and the phases' timings (s).
+    BC* and GAIL* are trained on ``executor`` when given (else on ``workers`` processes)."""
     say = progress or (lambda message: None)
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -178,7 +182,7 @@ def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir
     if skip_baselines:
         baseline_note = "BC* and GAIL* were left out (--skip-baselines)."
     else:
-        baselines, baseline_note = run_baselines(data, out / "cache", workers, say)
+        baselines, baseline_note = run_baselines(data, out / "cache", workers, say, executor)
     if baseline_note:
         say(baseline_note)
     m["baselines"] = baselines
@@ -240,7 +244,8 @@ def compute_metrics(data: StudyData) -> dict[str, Any]:
             "tlx_table": metrics.tlx_table(tlx, data.protocol)}
 
 
-def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress) -> tuple[pd.DataFrame | None, str]:
+def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress,
+                  executor: Executor | None = None) -> tuple[pd.DataFrame | None, str]:
     """BC* and GAIL* per participant from analysis.baselines; (frame, note)."""
     try:
         from analysis.baselines import compute_baselines
@@ -252,6 +257,8 @@ def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress)
 
     say(f"BC* and GAIL*: training or reading the cache in {cache_dir}")
     extra = {"data_dir": data.data_dir} if "data_dir" in inspect.signature(compute_baselines).parameters else {}
+    if executor is not None:
+        extra["executor"] = executor
     frame = compute_baselines(data.protocol, data.tables(), cache_dir, workers=workers, progress=progress, **extra)
     return frame, ""
 

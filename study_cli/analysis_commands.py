@@ -7,14 +7,14 @@ Progress goes to stderr; the last line on stdout is the report's path (analyze) 
 from __future__ import annotations
 
 import argparse
-import os
 
 from analysis.figures import FORMATS, parse_formats
 from analysis.report import build_report, write_paper_figures
 from study.errors import UsageError
+from study.executors import make_executor
 from study.location import locate_study
 from study_cli.output import console
-from study_cli.study_commands import add_study_options, positive
+from study_cli.study_commands import add_executor_options, add_study_options
 
 
 def progress(message: str) -> None:
@@ -24,8 +24,15 @@ def progress(message: str) -> None:
 def cmd_analyze(args: argparse.Namespace) -> int:
     """Write the HTML report (figures, tables, statistics) and print its path."""
     protocol, data_dir = locate_study(args.protocol, args.data_dir)
-    report = build_report(data_dir, protocol, args.out, skip_baselines=args.skip_baselines, workers=args.workers,
-                          progress=progress)
+    executor = None
+    if not args.skip_baselines and (args.executor != "process" or args.address is not None):
+        executor = make_executor(args.executor, args.workers, args.address, packages=("tips", "study", "analysis"))
+    try:
+        report = build_report(data_dir, protocol, args.out, skip_baselines=args.skip_baselines,
+                              workers=args.workers, progress=progress, executor=executor)
+    finally:
+        if executor is not None:
+            executor.close()
     for warning in report.notes:
         progress(f"note: {warning}")
     progress("done (" + ", ".join(f"{k} {v:.1f} s" for k, v in report.timings.items()) + ")")
@@ -53,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_study_options(p)
     p.add_argument("--out", help="report directory (default: reports/<study name>)")
     p.add_argument("--skip-baselines", action="store_true", help="leave out BC* and GAIL*")
-    p.add_argument("--workers", type=positive, default=max(1, (os.cpu_count() or 2)))
+    add_executor_options(p)  # where BC* and GAIL* train
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("figures", help="the paper figures only, in a style fit for a two-column paper")

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
+import pickle
+import subprocess
 import sys
 from pathlib import Path
 
@@ -21,6 +24,8 @@ from analysis.baselines import (
     demonstrations,
     successful_episodes,
 )
+from benchmarks.common import LOOPBACK, LocalRayHead
+from study.executors import ray_available
 from study.protocol import load_protocol
 from study.tables import load_tables
 from tips.agents.bc import BCPolicy, train_bc
@@ -32,6 +37,7 @@ from tips.teachers import oracle_action
 sys.path.insert(0, str(Path(__file__).parent))
 from test_cli import small_protocol, study  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 CARTPOLE, REACHER = get_task("cartpole"), get_task("reacher")
 TINY_GAIL = GAILConfig(n_steps=512, n_epochs=2, disc_steps=4)
 
@@ -232,3 +238,35 @@ def test_a_space_without_data_is_nan_and_the_other_is_reported(simulated, tmp_pa
     assert (p2["n_teleop_action"] == 0).all() and (p2["return_mean"] == p2["return_state"]).all()
     with pytest.raises(ValueError, match="inside the study's data directory"):
         compute_baselines(protocol, tables, simulated[3] / "cache", settings=settings, data_dir=simulated[3])
+
+
+RAY_JOB = """
+import pickle, sys
+from analysis.baselines import compute_baselines
+from study.executors import RayExecutor
+protocol, tables, settings, cache = pickle.loads(open(sys.argv[1], "rb").read())
+executor = RayExecutor(sys.argv[2], packages=("tips", "study", "analysis"))
+try:
+    frame = compute_baselines(protocol, tables, cache, settings=settings, executor=executor)
+finally:
+    executor.close()
+open(sys.argv[1], "wb").write(pickle.dumps(frame))
+"""
+
+
+@pytest.mark.skipif(ray_available() is not None, reason=ray_available() or "")
+def test_baselines_trained_on_a_ray_cluster_equal_the_process_pools(simulated, tmp_path: Path) -> None:
+    """A real Ray head on loopback and a driver process of its own (Ray reads its address settings when
+    it is imported); the driver writes the cache, the jobs only train."""
+    protocol, tables, settings, _, _ = simulated
+    pool = compute_baselines(protocol, tables, tmp_path / "pool", workers=2, settings=settings)
+    exchange = tmp_path / "exchange.pkl"
+    exchange.write_bytes(pickle.dumps((protocol, tables, settings, tmp_path / "ray")))
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **LOOPBACK)
+    with LocalRayHead(2) as address:
+        driver = subprocess.run([sys.executable, "-c", RAY_JOB, str(exchange), address], cwd=ROOT, env=env,
+                                capture_output=True, text=True, timeout=600)
+    assert driver.returncode == 0, driver.stderr[-3000:]
+    on_ray = pickle.loads(exchange.read_bytes())
+    pd.testing.assert_frame_equal(pool.drop(columns="seconds"), on_ray.drop(columns="seconds"))
+    assert len(list((tmp_path / "ray").glob("*.json"))) == 4
