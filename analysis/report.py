@@ -33,12 +33,14 @@ from markupsafe import Markup
 from analysis import data_quality, metrics, paper_vs_data
 from analysis import figures as fig
 from analysis import stats as st
+from analysis.fishing import figure_specs as fishing_figure_specs
 from analysis.load import StudyData, load_study
 from analysis.power import power_section
 from analysis.report_text import MEASURE_NAMES, Cohort, methods_text, results_text
 from analysis.sections import ReportSection
 from study import design
 from study.protocol import Protocol
+from study.store import StoreError
 
 if TYPE_CHECKING:
     from study.executors import Executor
@@ -156,9 +158,12 @@ class Report:
 
 def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir: Path | str | None = None, *,
                  skip_baselines: bool = False, workers: int = 2, progress: Progress | None = None,
-                 seed: int = 0, executor: Executor | None = None) -> Report:
+                 seed: int = 0, executor: Executor | None = None, people_dir: Path | str | None = None) -> Report:
     """Load, compute, test, draw and render; returns the page's path and the phases' timings (s).
-    BC* and GAIL* are trained on ``executor`` when given (else on ``workers`` processes)."""
+
+    BC* and GAIL* are trained on ``executor`` when given (else on ``workers`` processes). ``people_dir``:
+    an imported store of people; the report then holds the calibration section (this study's simulated
+    participants against those people)."""
     say = progress or (lambda message: None)
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -198,9 +203,21 @@ def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir
     figures = make_figures(data, m, out / "figures", baseline_note)
     phase("figures")
 
+    calibration = None
+    if people_dir is not None:
+        from analysis.calibration.section import section as calibration_section
+
+        say(f"comparing with the people of {Path(people_dir) / 'study.db'}")
+        people = load_study(people_dir)
+        if not people.is_imported:
+            raise StoreError(f"{Path(people_dir) / 'study.db'}: not an imported store of people (--people)")
+        calibration = calibration_section(people, data, out / "figures")
+        phase("calibration")
+
     say("writing the report")
     power = power_section(out, data.protocol)
-    context = report_context(data, m, results, figures, baseline_note, seed=seed, sections=[power] if power else [])
+    context = report_context(data, m, results, figures, baseline_note, seed=seed, sections=[power] if power else [],
+                             calibration=calibration)
     path = render(context, out)
     phase("render")
     notes = [*data.warnings, baseline_note] if baseline_note else list(data.warnings)
@@ -265,7 +282,7 @@ def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress,
 
 def make_figures(data: StudyData, m: dict[str, Any], directory: Path, baseline_note: str = "",
                  formats: Sequence[str] = fig.FORMATS) -> list[FigureBlock]:
-    """Draw and write the four figures; blocks with inline SVG, captions and alt text for the page."""
+    """Draw and write the four figures (five with robot fishing); blocks with inline SVG, captions and alt text."""
     protocol = data.protocol
     k = protocol.episodes.evaluation_rollouts
     threshold = protocol.analysis.success_threshold
@@ -301,6 +318,7 @@ def make_figures(data: StudyData, m: dict[str, Any], directory: Path, baseline_n
          "Table 5.1's 1-Performance) per subscale and condition. Bars: mean over participants; whiskers: ±1 SD.",
          "Grouped bar chart per task of the six normalised NASA-TLX subscales for each condition."),
     ]
+    specs += fishing_figure_specs(m["episodes"], protocol)  # only for a study with the fishing task
     blocks = []
     for stem, title, figure, caption, alt in specs:
         paths = fig.save(figure, directory, stem, formats)
@@ -341,7 +359,8 @@ def _alt_final(curves: pd.DataFrame, protocol: Protocol) -> str:
 
 
 def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResult], figures: list[FigureBlock],
-                   baseline_note: str, *, seed: int, sections: Sequence[ReportSection] = ()) -> dict[str, Any]:
+                   baseline_note: str, *, seed: int, sections: Sequence[ReportSection] = (),
+                   calibration: tuple[ReportSection, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
     """Everything the template shows, formatted."""
     protocol = data.protocol
     names = metrics.series_names(protocol)
@@ -373,6 +392,8 @@ def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResu
             else None})
     extra = [section_context(sec) for sec in (data_quality.section(data, m), paper_vs_data.section(data, m),
                                                 *sections)]
+    if calibration is not None:
+        extra.append(section_context(calibration[0], calibration[1]))
     tables.update({t.id: t for sec in extra for t in sec["tables"]})
     return {
         "extra_sections": extra,
@@ -386,13 +407,13 @@ def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResu
     }
 
 
-def section_context(section: ReportSection) -> dict[str, Any]:
+def section_context(section: ReportSection, figures: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """A section built outside this module (`analysis.sections`), with its tables as report tables."""
     tables = [Table.from_frame(t.id, t.caption, t.frame, t.columns, t.digits, t.note, t.group_by)
               for t in section.tables]
-    figures = [Markup(fig.inline_svg(svg, f"{section.id}-{i}", alt)) for i, (svg, alt) in enumerate(section.figures)]
+    inline = [Markup(fig.inline_svg(svg, f"{section.id}-{i}", alt)) for i, (svg, alt) in enumerate(section.figures)]
     return {"id": section.id, "title": section.title, "place": section.place, "paragraphs": section.paragraphs,
-            "points": section.items, "tables": tables, "figures": figures}
+            "points": section.items, "tables": tables, "figures": figures or [], "inline_figures": inline}
 
 
 def overview(data: StudyData) -> list[tuple[str, str]]:

@@ -19,8 +19,6 @@ from __future__ import annotations
 import importlib.util
 import os
 import socket
-import threading
-import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -28,6 +26,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from study.errors import UsageError
+from study.worker_guard import exit_with_parent
 
 EXECUTORS = ("process", "ray")
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MUJOCO_GL": "egl", "SDL_VIDEODRIVER": "dummy"}
@@ -50,18 +49,12 @@ class Executor(Protocol):
 
 
 def worker_start(parent: int) -> None:
-    """A job process's start: one torch thread, and exit as soon as ``parent`` is gone (even after
-    kill -9), so no orphaned worker goes on working; its unfinished job is resumed by the next run."""
+    """A job process's start: exit as soon as ``parent`` is gone (even after kill -9; the watch starts
+    before any heavy import, see `study.worker_guard`), then one torch thread."""
+    exit_with_parent(parent)
     import torch
 
     torch.set_num_threads(1)
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(0.2)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
 
 
 class ProcessExecutor:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, PlainValidator
 from pydantic.dataclasses import dataclass
@@ -42,6 +42,14 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
         "state_dead_band": (0.05, 0.025),
         "action_dead_band": (0.1, 0.1),
         "teleop_dead_band": (0.25, 0.25),
+    },
+    "fishing": {  # flange offsets in m (state): more than half a key press's 5 cm step, so one press from just
+        # outside lands inside the band (at 1.5 cm the 0.2 s delay kept the flange oscillating by +-5 cm over the
+        # cup and pumping the ball's swing); joint-angle changes in rad (action; teleop: half the step)
+        "anticipation": 1.0,
+        "state_dead_band": (0.03, 0.04),
+        "action_dead_band": (0.02, 0.02, 0.02),
+        "teleop_dead_band": (0.025, 0.025, 0.025),
     },
 }
 
@@ -81,7 +89,30 @@ class TeacherParams:
     hold_speed: float = Field(0.05, ge=0, le=100)
     """Fingertip speed (m/s) above which a teacher near the target sees the arm as moving."""
     hold_action: float = Field(0.15, ge=0, le=100)
-    """Largest |action| above which a teacher near the target sees the arm as chattering."""
+    """Largest |action| above which a teacher near the target sees the arm as chattering (robot fishing: the
+    largest joint-angle change per step the teacher sees, from the observed joint velocities)."""
+    action_model: Literal["oracle", "perceived"] = "oracle"
+    """Where action-space keys come from. "oracle": the COACH papers' teacher, the expert controller's
+    action (`oracles`); "perceived": what a person sees and a mental model of how the keys act, with
+    no expert (`perceived`)."""
+    dead_band_scale: float = Field(1.0, gt=0, le=100)
+    """Multiplies the dead band (the task's default or `dead_band`): how large an error must be to be seen."""
+    decision_interval: int = Field(1, ge=1, le=100)
+    """Steps a judgement lasts: the teacher judges anew every this many steps and holds its key (or
+    its silence) in between (intermittent control; 1: judges every step)."""
+    joint_share: float = Field(0.5, ge=0, le=1)
+    """Perceived Reacher keys: a joint's key is pressed when its share of the wanted fingertip motion is
+    at least this fraction of the largest joint's."""
+    engagement: float = Field(1.0, gt=0, le=1)
+    """Corrective teachers: P(a wanted correction is due) in the first episode, before thinning and fatigue."""
+    fatigue: float = Field(0.0, ge=0, le=1)
+    """Corrective teachers: the due rate shrinks by this fraction with every episode taught."""
+    satisfied_return: float = Field(10.0, ge=-10, le=10)
+    """Stop once `satisfied_episodes` episodes in a row reach this normalised return (10: never satisfied)."""
+    satisfied_episodes: int = Field(1, ge=1, le=1000)
+    """Episodes in a row at `satisfied_return` after which the teacher is satisfied and stops."""
+    teleop_episodes: int | None = Field(None, ge=1, le=1000)
+    """Teleoperation teachers: stop after this many episodes (None: the corrective teachers' stop rule)."""
 
     @classmethod
     def fields(cls) -> tuple[str, ...]:
@@ -104,6 +135,10 @@ class TeacherParams:
         if len(band) != n_dims:
             raise ValueError(f"field 'dead_band' = {band!r}: task {task!r} needs one value or {n_dims}")
         return tuple(float(b) for b in band)
+
+    def scaled_dead_bands(self, task: str, space: str, n_dims: int) -> tuple[float, ...]:
+        """`dead_bands` times `dead_band_scale`."""
+        return tuple(b * self.dead_band_scale for b in self.dead_bands(task, space, n_dims))
 
     def look_ahead(self, task: str) -> float:
         """`anticipation`, or the task's default."""
