@@ -98,13 +98,15 @@ def free_port() -> int:
 
 class LocalRayHead:
     """A real Ray head on loopback (``ray start --head --block`` in a short temporary directory) with
-    ``num_cpus`` CPUs, for benchmarks and tests: ``with LocalRayHead(2) as address: ...``; stopped by
-    SIGTERM. Drivers need `LOOPBACK` in their environment too."""
+    ``num_cpus`` CPUs, for benchmarks and tests: ``with LocalRayHead(2) as head: ...``; stopped by
+    SIGTERM. Drivers connect to ``head.address`` with ``head.env`` in their environment: the loopback
+    setting and the cluster's authentication token (Ray >= 2.61 refuses to start a head without one)."""
 
     def __init__(self, num_cpus: int, timeout: float = 120.0) -> None:
         self.num_cpus, self.timeout = num_cpus, timeout
 
-    def __enter__(self) -> str:
+    def __enter__(self) -> LocalRayHead:
+        import secrets
         import shutil
         import socket
         import subprocess
@@ -115,18 +117,25 @@ class LocalRayHead:
         self.port = free_port()
         self.temp = Path(tempfile.mkdtemp(prefix="ray-"))  # short: Ray's socket paths stay under 108 characters
         ray = Path(sys.executable).with_name("ray")
+        self.env = dict(LOOPBACK, RAY_AUTH_MODE="token", RAY_AUTH_TOKEN=secrets.token_hex(32))
+        self.log = (self.temp / "head.log").open("w")
+        self.address = f"127.0.0.1:{self.port}"
         self.process = subprocess.Popen(
             [str(ray), "start", "--head", "--block", "--port", str(self.port), "--num-cpus", str(self.num_cpus),
              "--include-dashboard", "false", "--disable-usage-stats", "--temp-dir", str(self.temp)],
-            env=dict(os.environ, **LOOPBACK), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            env=dict(os.environ, **self.env), stdout=subprocess.DEVNULL, stderr=self.log)
         deadline = time.time() + self.timeout
         while time.time() < deadline and self.process.poll() is None:
             with socket.socket() as s:
                 if s.connect_ex(("127.0.0.1", self.port)) == 0:
-                    return f"127.0.0.1:{self.port}"
+                    return self
             time.sleep(0.5)
+        exited = self.process.poll() is not None
+        said = (self.temp / "head.log").read_text()[-2000:] if exited else ""
         self.__exit__()
         shutil.rmtree(self.temp, ignore_errors=True)
+        if exited:
+            raise RuntimeError(f"the Ray head exited with status {self.process.returncode}: {said.strip()}")
         raise RuntimeError(f"the Ray head did not start within {self.timeout:.0f} s")
 
     def __exit__(self, *exc: object) -> None:
@@ -141,4 +150,5 @@ class LocalRayHead:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait(10)
+        self.log.close()
         shutil.rmtree(self.temp, ignore_errors=True)

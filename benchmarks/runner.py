@@ -49,13 +49,12 @@ WALL_GOAL_S = 150.0
 
 def simulate(protocol: Path, data_dir: Path, workers: int, executor: str = "process") -> float:
     """Wall seconds of the real ``study simulate`` (Ray: on a head of ``workers`` CPUs started here)."""
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **common.LOOPBACK)
     args = [sys.executable, "-m", "study_cli", "simulate", "--protocol", str(protocol), "--data-dir", str(data_dir),
             "--workers", str(workers), "--executor", executor]
-    head = common.LocalRayHead(workers) if executor == "ray" else contextlib.nullcontext()
-    with head as address:
+    with common.LocalRayHead(workers) if executor == "ray" else contextlib.nullcontext() as head:
+        env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **(head.env if head else common.LOOPBACK))
         t0 = time.perf_counter()
-        subprocess.run(args + (["--address", address] if address else []), cwd=ROOT, env=env, check=True,
+        subprocess.run(args + (["--address", head.address] if head else []), cwd=ROOT, env=env, check=True,
                        stdout=subprocess.DEVNULL)
         return time.perf_counter() - t0
 

@@ -24,7 +24,7 @@ from analysis.baselines import (
     demonstrations,
     successful_episodes,
 )
-from benchmarks.common import LOOPBACK, LocalRayHead
+from benchmarks.common import LocalRayHead
 from study.executors import ray_available
 from study.protocol import load_protocol
 from study.tables import load_tables
@@ -262,9 +262,9 @@ def test_baselines_trained_on_a_ray_cluster_equal_the_process_pools(simulated, t
     pool = compute_baselines(protocol, tables, tmp_path / "pool", workers=2, settings=settings)
     exchange = tmp_path / "exchange.pkl"
     exchange.write_bytes(pickle.dumps((protocol, tables, settings, tmp_path / "ray")))
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **LOOPBACK)
-    with LocalRayHead(2) as address:
-        driver = subprocess.run([sys.executable, "-c", RAY_JOB, str(exchange), address], cwd=ROOT, env=env,
+    with LocalRayHead(2) as head:
+        env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **head.env)
+        driver = subprocess.run([sys.executable, "-c", RAY_JOB, str(exchange), head.address], cwd=ROOT, env=env,
                                 capture_output=True, text=True, timeout=600)
     assert driver.returncode == 0, driver.stderr[-3000:]
     on_ray = pickle.loads(exchange.read_bytes())

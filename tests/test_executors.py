@@ -97,24 +97,25 @@ def test_export_then_import_into_a_fresh_store_copies_every_row_and_checkpoint_o
 
 
 @pytest.fixture(scope="module")
-def ray_head() -> Iterator[str]:
-    """A Ray head on 127.0.0.1 with 2 CPUs in a temporary directory; its address."""
-    with LocalRayHead(2) as address:
-        yield address
+def ray_head() -> Iterator[LocalRayHead]:
+    """A Ray head on 127.0.0.1 with 2 CPUs in a temporary directory."""
+    with LocalRayHead(2) as head:
+        yield head
 
 
-def ray_study(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", COLUMNS="200", **LOOPBACK)
+def ray_study(*args: str, cluster: dict[str, str] = LOOPBACK) -> subprocess.CompletedProcess:
+    """``study ARGS`` as a Ray driver; ``cluster``: the head's environment (loopback, its token)."""
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", COLUMNS="200", **cluster)
     return subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
                           text=True, timeout=600)
 
 
 @needs_ray
-def test_simulate_on_a_ray_cluster_stores_the_process_pools_data(tiny: tuple[Path, Path], ray_head: str,
+def test_simulate_on_a_ray_cluster_stores_the_process_pools_data(tiny: tuple[Path, Path], ray_head: LocalRayHead,
                                                                   tmp_path: Path) -> None:
     protocol, reference = tiny
     result = ray_study("simulate", "--protocol", str(protocol), "--data-dir", str(tmp_path / "ray"),
-                       "--executor", "ray", "--address", ray_head)
+                       "--executor", "ray", "--address", ray_head.address, cluster=ray_head.env)
     assert result.returncode == 0, result.stderr
     assert "on ray (2 at once)" in result.stdout
     assert_same_data(reference, tmp_path / "ray")
@@ -124,13 +125,13 @@ def test_simulate_on_a_ray_cluster_stores_the_process_pools_data(tiny: tuple[Pat
 
 
 @needs_ray
-def test_a_killed_ray_driver_resumes_without_redoing_finished_sets(tiny: tuple[Path, Path], ray_head: str,
+def test_a_killed_ray_driver_resumes_without_redoing_finished_sets(tiny: tuple[Path, Path], ray_head: LocalRayHead,
                                                                            tmp_path: Path) -> None:
     protocol, reference = tiny
     data = tmp_path / "ray-killed"
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **LOOPBACK)
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", **ray_head.env)
     args = [sys.executable, "-m", "study_cli", "simulate", "--protocol", str(protocol), "--data-dir", str(data),
-            "--executor", "ray", "--address", ray_head]
+            "--executor", "ray", "--address", ray_head.address]
     driver = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
     first = []
@@ -143,7 +144,7 @@ def test_a_killed_ray_driver_resumes_without_redoing_finished_sets(tiny: tuple[P
     driver.send_signal(signal.SIGKILL)
     driver.wait(30)
     assert first, "no set finished before the kill"
-    result = ray_study(*args[3:])
+    result = ray_study(*args[3:], cluster=ray_head.env)
     assert result.returncode == 0, result.stderr
     assert_same_data(reference, data)
     with sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True) as db:
@@ -152,6 +153,17 @@ def test_a_killed_ray_driver_resumes_without_redoing_finished_sets(tiny: tuple[P
             of_set = "WHERE participant = ? AND task = ?", (participant, task)
             assert db.execute(f"SELECT COUNT(*) FROM sessions {of_set[0]}", of_set[1]).fetchone()[0] == 1
             assert db.execute(f"SELECT ended FROM attempts {of_set[0]}", of_set[1]).fetchone()[0] == ended
+
+
+@needs_ray
+def test_a_driver_without_the_clusters_token_is_refused_and_stores_nothing(ray_head: LocalRayHead,
+                                                                           tmp_path: Path) -> None:
+    protocol = small_protocol(tmp_path, participants=1, episodes=1)
+    wrong = dict(ray_head.env, RAY_AUTH_TOKEN="0" * 64)
+    result = ray_study("simulate", "--protocol", str(protocol), "--data-dir", str(tmp_path / "d"), "--executor", "ray",
+                       "--address", ray_head.address, cluster=wrong)
+    assert result.returncode == 2 and "cannot connect to the Ray cluster" in result.stderr, result.stderr[-2000:]
+    assert not (tmp_path / "d" / "study.db").exists()
 
 
 @needs_ray
