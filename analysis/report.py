@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jinja2
 import numpy as np
@@ -35,11 +35,15 @@ from analysis import figures as fig
 from analysis import stats as st
 from analysis.fishing import figure_specs as fishing_figure_specs
 from analysis.load import StudyData, load_study
+from analysis.power import power_section
 from analysis.report_text import MEASURE_NAMES, Cohort, methods_text, results_text
 from analysis.sections import ReportSection
 from study import design
 from study.protocol import Protocol
 from study.store import StoreError
+
+if TYPE_CHECKING:
+    from study.executors import Executor
 
 TEMPLATES = Path(__file__).parent / "templates"
 DASH = "–"
@@ -154,11 +158,12 @@ class Report:
 
 def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir: Path | str | None = None, *,
                  skip_baselines: bool = False, workers: int = 2, progress: Progress | None = None,
-                 seed: int = 0, people_dir: Path | str | None = None) -> Report:
+                 seed: int = 0, executor: Executor | None = None, people_dir: Path | str | None = None) -> Report:
     """Load, compute, test, draw and render; returns the page's path and the phases' timings (s).
 
-    ``people_dir``: an imported store of people; the report then holds the calibration section (this
-    study's simulated participants against those people)."""
+    BC* and GAIL* are trained on ``executor`` when given (else on ``workers`` processes). ``people_dir``:
+    an imported store of people; the report then holds the calibration section (this study's simulated
+    participants against those people)."""
     say = progress or (lambda message: None)
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -182,7 +187,7 @@ def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir
     if skip_baselines:
         baseline_note = "BC* and GAIL* were left out (--skip-baselines)."
     else:
-        baselines, baseline_note = run_baselines(data, out / "cache", workers, say)
+        baselines, baseline_note = run_baselines(data, out / "cache", workers, say, executor)
     if baseline_note:
         say(baseline_note)
     m["baselines"] = baselines
@@ -210,7 +215,9 @@ def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir
         phase("calibration")
 
     say("writing the report")
-    context = report_context(data, m, results, figures, baseline_note, seed=seed, calibration=calibration)
+    power = power_section(out, data.protocol)
+    context = report_context(data, m, results, figures, baseline_note, seed=seed, sections=[power] if power else [],
+                             calibration=calibration)
     path = render(context, out)
     phase("render")
     notes = [*data.warnings, baseline_note] if baseline_note else list(data.warnings)
@@ -254,7 +261,8 @@ def compute_metrics(data: StudyData) -> dict[str, Any]:
             "tlx_table": metrics.tlx_table(tlx, data.protocol)}
 
 
-def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress) -> tuple[pd.DataFrame | None, str]:
+def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress,
+                  executor: Executor | None = None) -> tuple[pd.DataFrame | None, str]:
     """BC* and GAIL* per participant from analysis.baselines; (frame, note)."""
     try:
         from analysis.baselines import compute_baselines
@@ -266,6 +274,8 @@ def run_baselines(data: StudyData, cache_dir: Path, workers: int, say: Progress)
 
     say(f"BC* and GAIL*: training or reading the cache in {cache_dir}")
     extra = {"data_dir": data.data_dir} if "data_dir" in inspect.signature(compute_baselines).parameters else {}
+    if executor is not None:
+        extra["executor"] = executor
     frame = compute_baselines(data.protocol, data.tables(), cache_dir, workers=workers, progress=progress, **extra)
     return frame, ""
 
@@ -349,7 +359,7 @@ def _alt_final(curves: pd.DataFrame, protocol: Protocol) -> str:
 
 
 def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResult], figures: list[FigureBlock],
-                   baseline_note: str, *, seed: int,
+                   baseline_note: str, *, seed: int, sections: Sequence[ReportSection] = (),
                    calibration: tuple[ReportSection, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
     """Everything the template shows, formatted."""
     protocol = data.protocol
@@ -380,7 +390,8 @@ def report_context(data: StudyData, m: dict[str, Any], results: list[st.TestResu
             "table": statistics_table(main, f"stats-{slug}", ANALYSIS_TITLES.get(analysis, analysis)),
             "secondary": statistics_table(extra, f"stats-{slug}-secondary", "secondary, parametric") if extra
             else None})
-    extra = [section_context(sec) for sec in (data_quality.section(data, m), paper_vs_data.section(data, m))]
+    extra = [section_context(sec) for sec in (data_quality.section(data, m), paper_vs_data.section(data, m),
+                                                *sections)]
     if calibration is not None:
         extra.append(section_context(calibration[0], calibration[1]))
     tables.update({t.id: t for sec in extra for t in sec["tables"]})
@@ -400,8 +411,9 @@ def section_context(section: ReportSection, figures: list[dict[str, Any]] | None
     """A section built outside this module (`analysis.sections`), with its tables as report tables."""
     tables = [Table.from_frame(t.id, t.caption, t.frame, t.columns, t.digits, t.note, t.group_by)
               for t in section.tables]
+    inline = [Markup(fig.inline_svg(svg, f"{section.id}-{i}", alt)) for i, (svg, alt) in enumerate(section.figures)]
     return {"id": section.id, "title": section.title, "place": section.place, "paragraphs": section.paragraphs,
-            "points": section.items, "tables": tables, "figures": figures or []}
+            "points": section.items, "tables": tables, "figures": figures or [], "inline_figures": inline}
 
 
 def overview(data: StudyData) -> list[tuple[str, str]]:

@@ -921,3 +921,151 @@ class StoreReader:
                 "episodes": one("SELECT COUNT(*) FROM episodes WHERE status = 'completed' AND practice = 0"),
                 "evaluations": one("SELECT COUNT(*) FROM evaluations"),
                 "steps": one("SELECT COUNT(*) FROM steps")}
+
+
+# ------------------------------------------------------------------ one set's data, between stores
+#
+# A job that runs where this data directory cannot be reached (a Ray node) runs its set on a store of
+# its own, seeded with the set's data from here, and gives back what that store then holds; the driver
+# writes it here in one transaction. So this file keeps one writer, and the rows are the ones the
+# session loop wrote (a resumed set resumes on the copy exactly as it would here).
+
+ID_TABLES = ("sessions", "episodes", "events")  # keyed by an autoincrement id, renumbered on import
+ID_REFERENCES = {("episodes", "session_id"): "sessions", ("steps", "episode_id"): "episodes",
+                 ("evaluations", "episode_id"): "episodes", ("events", "session_id"): "sessions"}
+KEYED_TABLES = {"protocol_versions": ("hash",), "participants": ("participant", "task"),
+                "attempts": ("participant", "task", "attempt"),
+                "conditions": ("participant", "task", "attempt", "condition"),
+                "steps": ("episode_id", "t"), "evaluations": ("episode_id",),
+                "questionnaires": ("participant", "task", "attempt", "condition", "instrument")}
+UPDATED_TABLES = ("attempts", "conditions")  # keyed rows the session loop updates; the others are never rewritten
+TRANSFER_ORDER = ("protocol_versions", "participants", "attempts", "sessions", "conditions", "episodes", "steps",
+                  "evaluations", "questionnaires", "events")
+_OF_SET = "participant = ? AND task = ?"
+_SELECT_SET = {
+    "protocol_versions": "SELECT * FROM protocol_versions ORDER BY first_used",
+    "participants": f"SELECT * FROM participants WHERE {_OF_SET}",
+    "attempts": f"SELECT * FROM attempts WHERE {_OF_SET} ORDER BY attempt",
+    "sessions": f"SELECT * FROM sessions WHERE {_OF_SET} ORDER BY id",
+    "conditions": f"SELECT * FROM conditions WHERE {_OF_SET}",
+    "episodes": f"SELECT * FROM episodes WHERE {_OF_SET} ORDER BY id",
+    "steps": "SELECT s.* FROM steps s JOIN episodes e ON e.id = s.episode_id "
+             "WHERE e.participant = ? AND e.task = ? ORDER BY s.episode_id, s.t",
+    "evaluations": "SELECT v.* FROM evaluations v JOIN episodes e ON e.id = v.episode_id "
+                   "WHERE e.participant = ? AND e.task = ?",
+    "questionnaires": f"SELECT * FROM questionnaires WHERE {_OF_SET}",
+    "events": "SELECT v.* FROM events v JOIN sessions s ON s.id = v.session_id "
+              "WHERE s.participant = ? AND s.task = ? ORDER BY v.id",
+}
+
+
+@dataclass
+class SetData:
+    """Every row and checkpoint file of one set (participant, task), and the protocol versions.
+
+    ``base_ids``: per id table, the ids the destination store already holds for this set (those rows
+    are updated on import, the others inserted under new ids).
+    """
+
+    participant: int
+    task: str
+    columns: dict[str, list[str]]
+    rows: dict[str, list[tuple]]
+    files: dict[str, bytes]  # path relative to the data directory -> content
+    base_ids: dict[str, list[int]]
+
+    def count(self, table: str) -> int:
+        return len(self.rows.get(table, ()))
+
+
+def _checkpoint_dirs(store: Store, participant: int, task: str) -> list[Path]:
+    """The checkpoint folders of the set's attempts (as each attempt names it)."""
+    rows = store.db.execute(f"SELECT checkpoints FROM attempts WHERE {_OF_SET} ORDER BY attempt",
+                            (participant, task)).fetchall()
+    return [store.data_dir / r[0] for r in rows]
+
+
+def export_set(store: Store, participant: int, task: str) -> SetData:
+    """Everything ``store`` holds of the set (participant, task) (call with the set's lock held)."""
+    store.flush_steps()
+    columns, rows = {}, {}
+    for table in TRANSFER_ORDER:
+        params = () if table == "protocol_versions" else (participant, task)
+        cur = store.db.execute(_SELECT_SET[table], params)
+        columns[table] = [d[0] for d in cur.description]
+        rows[table] = [tuple(r) for r in cur.fetchall()]
+    files = {}
+    for folder in _checkpoint_dirs(store, participant, task):
+        for path in sorted(folder.glob("*.pt")) if folder.exists() else []:
+            files[str(path.relative_to(store.data_dir))] = path.read_bytes()
+    ids = {t: [r[columns[t].index("id")] for r in rows[t]] for t in ID_TABLES}
+    return SetData(participant, task, columns, rows, files, ids)
+
+
+def import_set(store: Store, data: SetData, *, keep_ids: bool = False) -> None:
+    """Write ``data`` into ``store``: checkpoint files first (atomically), then every row in one transaction.
+
+    ``keep_ids``: insert the rows under their own ids (a fresh store, as a job's working copy); otherwise
+    rows whose id is in ``data.base_ids`` update the row of that id (the same set's, as the session loop
+    left it), the others are inserted under new ids with their references renumbered, and keyed rows
+    are inserted or updated by their key. Checkpoint files of the set that ``data`` no longer has are
+    removed afterwards (derived state: the store prunes them the same way).
+    """
+    for rel, content in data.files.items():
+        _write_bytes_atomic(store.data_dir / rel, content)
+    mapping: dict[str, dict[int, int]] = {t: {} for t in ID_TABLES}
+    with store.transaction():
+        for table in TRANSFER_ORDER:
+            cols = data.columns[table]
+            for row in data.rows[table]:
+                values = dict(zip(cols, row, strict=True))
+                for (tab, col), target in ID_REFERENCES.items():
+                    if tab == table and values.get(col) is not None and not keep_ids:
+                        values[col] = mapping[target].get(values[col], values[col])
+                if table in ID_TABLES:
+                    mapping[table][values["id"]] = _put_id_row(store.db, table, values, keep_ids,
+                                                               values["id"] in set(data.base_ids.get(table, ())))
+                else:
+                    _put_keyed_row(store.db, table, values, KEYED_TABLES[table], table in UPDATED_TABLES)
+    kept = {store.data_dir / rel for rel in data.files}
+    for folder in _checkpoint_dirs(store, data.participant, data.task):
+        for path in folder.glob("*.pt") if folder.exists() else []:
+            if path not in kept:
+                path.unlink(missing_ok=True)
+
+
+def _put_id_row(db: sqlite3.Connection, table: str, values: dict[str, Any], keep_id: bool, existing: bool) -> int:
+    if existing and not keep_id:
+        cols = [c for c in values if c != "id"]
+        db.execute(f"UPDATE {table} SET {', '.join(f'{c} = ?' for c in cols)} WHERE id = ?",
+                   [values[c] for c in cols] + [values["id"]])
+        return int(values["id"])
+    cols = list(values) if keep_id else [c for c in values if c != "id"]
+    cur = db.execute(f"INSERT INTO {table} ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                     [values[c] for c in cols])
+    return int(values["id"]) if keep_id else int(cur.lastrowid)
+
+
+def _put_keyed_row(db: sqlite3.Connection, table: str, values: dict[str, Any], key: tuple[str, ...],
+                   updated: bool) -> None:
+    cols = list(values)
+    rest = [c for c in cols if c not in key]
+    update = f"DO UPDATE SET {', '.join(f'{c} = excluded.{c}' for c in rest)}" if rest and updated else "DO NOTHING"
+    db.execute(f"INSERT INTO {table} ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))}) "
+               f"ON CONFLICT ({', '.join(key)}) {update}", [values[c] for c in cols])
+
+
+def _write_bytes_atomic(path: Path, content: bytes) -> None:
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            f.write(content)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise StoreError(f"cannot write the checkpoint {path}: {exc.strerror or exc}; free some space (or fix "
+                         "the directory) and run the same command again") from None

@@ -8,12 +8,12 @@ these commands runs, so that every other command starts about a second sooner.
 from __future__ import annotations
 
 import argparse
-import os
 
 from study.errors import UsageError
+from study.executors import make_executor
 from study.location import locate_study
 from study_cli.output import console
-from study_cli.study_commands import add_study_options, positive
+from study_cli.study_commands import add_executor_options, add_study_options, positive
 
 
 def progress(message: str) -> None:
@@ -25,8 +25,15 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from analysis.report import build_report
 
     protocol, data_dir = locate_study(args.protocol, args.data_dir)
-    report = build_report(data_dir, protocol, args.out, skip_baselines=args.skip_baselines, workers=args.workers,
-                          progress=progress, people_dir=args.people)
+    executor = None
+    if not args.skip_baselines and (args.executor != "process" or args.address is not None):
+        executor = make_executor(args.executor, args.workers, args.address, packages=("tips", "study", "analysis"))
+    try:
+        report = build_report(data_dir, protocol, args.out, skip_baselines=args.skip_baselines,
+                              workers=args.workers, progress=progress, executor=executor, people_dir=args.people)
+    finally:
+        if executor is not None:
+            executor.close()
     for warning in report.notes:
         progress(f"note: {warning}")
     progress("done (" + ", ".join(f"{k} {v:.1f} s" for k, v in report.timings.items()) + ")")
@@ -75,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", help="report directory (default: reports/<study name>)")
     p.add_argument("--skip-baselines", action="store_true", help="leave out BC* and GAIL*")
     p.add_argument("--people", help="an imported store of people: add the calibration section (simulated vs them)")
-    p.add_argument("--workers", type=positive, default=max(1, (os.cpu_count() or 2)))
+    add_executor_options(p)  # where BC* and GAIL* train
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("figures", help="the paper figures only, in a style fit for a two-column paper")
