@@ -137,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         print(common.table(["fit seconds", "budget (trials per study)", "studies", "seed", "workers",
                             "people per trial", "horizon"],
                            [(f"{fit_record['seconds']:.0f}", s["budget"], len(fit_record["studies"]), s["seed"],
-                             s["workers"], f"{s['people']} / {s.get('people_teaching', s['people'])}", s["horizon"])]))
+                             s["workers"], f"{s['people']} / {s.get('people_teaching', s['people'])}",
+                             "whole runs" if s["horizon"] is None else s["horizon"])]))
         print("\n" + common.table(["study", "loss", "trials", "seconds"],
                                   [(x["name"], f"{x['loss']:.3f}", x["trials"], f"{x['seconds']:.0f}")
                                    for x in fit_record["studies"]]))

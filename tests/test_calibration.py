@@ -139,6 +139,26 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
     assert more.trials == 3 and more.loss <= first.loss  # resumed: one trial more, the best kept
 
 
+def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_the_perception_fit(
+        tmp_path: Path) -> None:
+    import optuna
+
+    people = {"teleop_return/teleop_action": (0.4, 0.1), "episodes/dcoach": (3.0, 1.0),
+              "feedback_run/dcoach": (0.3, 0.1)}
+    settings = fit.Settings(budget=2, seed=1, people=2, people_teaching=2, teleop_episodes=1, horizon=3)
+    start = {**space.PERCEPTION_START, "reaction_delay": 5, "dead_band_scale": 2.0, "spread": 0.1}
+    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/teaching/dcoach", "teaching", "cartpole", {}, "dcoach",
+                  people, settings, cap=50, start=start)
+    result = fit.run_study(job)
+    assert result.trials == 2 and set(result.values) == set(people)
+    assert result.values["teleop_return/teleop_action"] < 10.0  # teleoperation was simulated (10: target missing)
+    fitted = {p.name for p in (*space.PERCEPTION, *space.teaching_params(50))}
+    assert fitted <= set(result.profile["teacher"]) and result.profile["teacher"]["action_model"] == "perceived"
+    first = optuna.load_study(study_name=job.name, storage=job.storage).trials[0].params
+    assert (first["reaction_delay"], first["dead_band_scale"], first["spread"]) == (5, 2.0, 0.1)
+    assert first["min_episodes"] == space.TEACHING_START["min_episodes"]
+
+
 @pytest.fixture(scope="module")
 def mini_people(tmp_path_factory: pytest.TempPathFactory) -> Path:
     people = tmp_path_factory.mktemp("mini") / "people"

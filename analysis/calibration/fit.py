@@ -3,11 +3,15 @@
 Stages, per task of the people's store:
 
 1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` of
-   the space's teleoperation condition (short teleoperation runs, no learning);
-2. teaching (per method, with the space's perception fixed): `space.teaching_params` and their
-   spread, on ``episodes``, ``feedback_first`` and ``feedback_run`` of the method, every one
-   computed over the first ``horizon`` episodes on both sides (people's runs cut there too, so the
-   simulated runs stay short);
+   the space's teleoperation condition (short teleoperation runs, no learning): a cheap first
+   estimate, where stage 2 starts;
+2. teaching (per method, jointly with the perception of the method's space): `space.PERCEPTION`,
+   `space.teaching_params` and one spread, on the space's ``teleop_return`` and the method's
+   ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
+   teaches with the same drawn parameters, so their teleoperation constrains how they teach (fixing
+   the perception first would leave the teaching parameters able only to lower the feedback a
+   person's perception allows). Runs are whole (to the teacher's own stop or the people's cap) on
+   both sides unless ``horizon`` cuts them (a cut run cannot show how long people teach);
 3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation);
 4. the NASA-TLX response model (per task): bounded least squares of the people's mean rating per
    condition and subscale on the simulated experiences (feedback rate, returns seen, failures seen,
@@ -64,7 +68,7 @@ class Settings:
     people: int = 4  # simulated people per trial of a perception study, and of the check simulation
     people_teaching: int = 3  # simulated people per trial of a teaching study
     teleop_episodes: int = 3  # per simulated person and trial
-    horizon: int = 10  # teaching episodes simulated per person and trial (people's runs cut there too)
+    horizon: int | None = None  # teaching episodes per person and trial, people's runs cut there too (None: whole)
     workers: int = 1
 
 
@@ -81,7 +85,7 @@ class Job:
     people: dict[str, tuple[float, float]]  # target -> (mean, sd)
     settings: Settings
     cap: int
-    fixed: dict[str, Any] = field(default_factory=dict)  # the space's perception profile (teaching)
+    start: dict[str, Any] = field(default_factory=dict)  # the first trial's values (default: the stage's start)
 
 
 @dataclass
@@ -92,6 +96,7 @@ class StudyResult:
     trials: int
     seconds: float
     values: dict[str, float]
+    params: dict[str, Any] = field(default_factory=dict)  # the best trial's values
 
 
 def _loss(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
@@ -108,21 +113,21 @@ def _loss(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[fl
     return total, parts
 
 
+def teaching_episodes(settings: Settings, cap: int) -> int:
+    """Episodes a simulated person may teach in the fit: the people's cap, or the horizon below it."""
+    return cap if settings.horizon is None else min(settings.horizon, cap)
+
+
 def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any]) -> pd.DataFrame:
     s = job.settings
     rows: list[dict[str, Any]] = []
+    teleop = SPACE_OF_TELEOP[job.unit if job.stage == "perception" else METHOD_SPACE[job.unit]]
     for person in range(1, (s.people if job.stage == "perception" else s.people_teaching) + 1):
         params = draw_teacher(profile["teacher"], profile["variation"], s.seed, person)
-        if job.stage == "perception":
-            rows += sim.run(SPACE_OF_TELEOP[job.unit], params, person, s.teleop_episodes, stop=False)
-        else:
-            rows += sim.run(job.unit, params, person, min(s.horizon, job.cap))
+        rows += sim.run(teleop, params, person, s.teleop_episodes, stop=False)
+        if job.stage == "teaching":
+            rows += sim.run(job.unit, params, person, teaching_episodes(s, job.cap))
     return targets.per_set(simulate.frame(rows))
-
-
-def _merge(fixed: dict[str, Any], mine: dict[str, Any]) -> dict[str, Any]:
-    return {"teacher": {**fixed.get("teacher", {}), **mine["teacher"]},
-            "variation": {**fixed.get("variation", {}), **mine["variation"]}}
 
 
 def run_study(job: Job) -> StudyResult:
@@ -135,12 +140,14 @@ def run_study(job: Job) -> StudyResult:
     started = time.perf_counter()
     task = get_task(job.task, **job.overrides)
     sim = simulate.TaskSimulator(task, job.settings.seed)
+    base = {"action_model": "perceived"}
     if job.stage == "perception":
         params, varied, start = space.PERCEPTION, space.PERCEPTION_VARIED, space.PERCEPTION_START
-        base = {"action_model": "perceived"}
     else:
-        params, varied, start = space.teaching_params(job.cap), space.TEACHING_VARIED, space.TEACHING_START
-        base = {}
+        params = (*space.PERCEPTION, *space.teaching_params(job.cap))
+        varied = (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED)
+        start = {**space.PERCEPTION_START, **space.TEACHING_START}
+    start = {**start, **job.start}
     sampler = optuna.samplers.TPESampler(seed=job.settings.seed + stable_hash(job.name) % 100_000,
                                          multivariate=True, n_startup_trials=min(6, job.settings.budget))
     study = optuna.create_study(study_name=job.name, storage=open_storage(job.storage), sampler=sampler,
@@ -152,7 +159,7 @@ def run_study(job: Job) -> StudyResult:
     def profile_for(values: dict[str, Any]) -> dict[str, Any]:
         mine = space.profile_of(values, params, varied)
         mine["teacher"] = {**base, **mine["teacher"]}
-        return _merge(job.fixed, mine)
+        return mine
 
     def objective(trial: Any) -> float:
         values = {p.name: p.suggest(trial) for p in params}
@@ -169,7 +176,8 @@ def run_study(job: Job) -> StudyResult:
     best = study.best_trial
     return StudyResult(job.name, profile_for(dict(best.params)), float(best.value),
                        sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
-                       time.perf_counter() - started, {k: float(v) for k, v in best.user_attrs.items()})
+                       time.perf_counter() - started, {k: float(v) for k, v in best.user_attrs.items()},
+                       dict(best.params))
 
 
 def open_storage(url: str) -> Any:
@@ -191,8 +199,8 @@ def _people_targets(values: pd.DataFrame, task: str, wanted: Callable[[str], boo
     return {r.target: (float(r.mean), float(r.sd)) for r in summary.itertuples() if wanted(r.target)}
 
 
-def _cut(episodes: pd.DataFrame, horizon: int) -> pd.DataFrame:
-    return episodes[episodes["episode"] <= horizon]
+def _cut(episodes: pd.DataFrame, horizon: int | None) -> pd.DataFrame:
+    return episodes if horizon is None else episodes[episodes["episode"] <= horizon]
 
 
 def teleop_counts(episodes: pd.DataFrame, task: str, condition: str, cap: int) -> dict[str, Any]:
@@ -300,7 +308,8 @@ def _pool_map(fn: Callable[[Job], StudyResult], jobs: list[Job], workers: int) -
 
 def _expected_cost(job: Job) -> float:
     per_step = {"cartpole": 1.0, "reacher": 3.0, "lunarlander": 2.0}.get(job.task, 1.0)
-    return per_step * (job.settings.horizon if job.stage == "teaching" else job.settings.teleop_episodes)
+    teleop = job.settings.teleop_episodes
+    return per_step * (teleop + teaching_episodes(job.settings, job.cap) if job.stage == "teaching" else teleop)
 
 
 def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task], overrides: dict[str, dict[str, Any]],
@@ -318,9 +327,9 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     say(f"perception: {len(jobs)} studies of {settings.budget} trials")
     perception = {(j.task, j.unit): r for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
     jobs = [Job(url, f"{t}/teaching/{m}", "teaching", t, overrides[t], m,
-                _people_targets(cut, t, lambda x, m=m: x.split("/")[0] in ("episodes", "feedback_first", "feedback_run")
-                                and x.endswith(f"/{m}")),
-                settings, cap, fixed=perception[(t, sp)].profile)
+                _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}" or (
+                    x.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and x.endswith(f"/{m}"))),
+                settings, cap, start=perception[(t, sp)].params)
             for t in tasks for m, sp in METHOD_SPACE.items()]
     say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r
@@ -361,7 +370,8 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
 
 def _check_simulation(tasks: dict[str, Task], overrides: dict[str, dict[str, Any]], profile_tasks: dict[str, Any],
                       settings: Settings, cap: int) -> pd.DataFrame:
-    """Every condition of ``settings.people`` fitted simulated people per task, teaching to the horizon."""
+    """Every condition of ``settings.people`` fitted simulated people per task, teaching whole runs (or to
+    the horizon)."""
     jobs = [(t, overrides[t], profile_tasks[t], settings, cap) for t in tasks]
     if settings.workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=settings.workers, mp_context=get_context("spawn")) as pool:
@@ -382,7 +392,7 @@ def _check_task(job: tuple[str, dict[str, Any], dict[str, Any], Settings, int]) 
         for method, sp in (("teleop_action", "action"), ("teleop_state", "state"), ("dcoach", "action"),
                            ("tips", "state")):
             params = draw_teacher(prof[sp]["teacher"], prof[sp]["variation"], settings.seed, person)
-            n = min(settings.teleop_episodes, cap) if method.startswith("teleop") else min(settings.horizon, cap)
+            n = min(settings.teleop_episodes, cap) if method.startswith("teleop") else teaching_episodes(settings, cap)
             rows += sim.run(method, params, person, n, stop=not method.startswith("teleop"))
     sim.close()
     return simulate.frame(rows)

@@ -1,10 +1,11 @@
 """The parameters the calibration fits, their search ranges, and how a spread becomes a variation.
 
-Perception and motor parameters (`PERCEPTION`) are fitted per task and feedback space on the
-teleoperation targets; they are then fixed, and the teaching parameters (`TEACHING`: how much
-feedback a person gives over episodes and when they stop) are fitted per task and method on the
-teaching targets. Each group has a relative ``spread``: a varied field's range between people is
-``centre * (1 - spread) .. centre * (1 + spread)``, clipped to the search range.
+Perception and motor parameters (`PERCEPTION`) are first fitted per task and feedback space on the
+teleoperation targets alone; from there they are fitted again together with the teaching
+parameters (`teaching_params`: how much feedback a person gives over episodes and when they stop),
+per task and method, on the teleoperation and the teaching targets. A study has one relative
+``spread``: a varied field's range between people is ``centre * (1 - spread) .. centre * (1 + spread)``,
+clipped to the search range.
 """
 
 from __future__ import annotations
