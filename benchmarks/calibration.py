@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
     parser.add_argument("--data-dir", type=Path, default=ROOT / "data" / "calibration-check")
-    parser.add_argument("--legacy", type=Path, default=ROOT.parent.parent / "shared" / "legacy-2020")
+    parser.add_argument("--legacy", type=Path, default=common.legacy_2020())
     parser.add_argument("--fit-json", type=Path, default=ROOT / "protocols" / "calibrated-2020.fit.json")
     parser.add_argument("--profile", type=Path, default=ROOT / "protocols" / "calibrated-2020.yaml",
                         help="the simulated-participant profile to check ('keep': the protocol's own)")

@@ -84,6 +84,15 @@ def data_digests(data_dir: Path) -> dict[str, str]:
     return out
 
 
+REPO = Path(__file__).resolve().parents[1]
+LEGACY_CANDIDATES = (REPO.parent / "shared" / "legacy-2020", REPO.parents[1] / "shared" / "legacy-2020")
+
+
+def legacy_2020() -> Path:
+    """The 2020 human trials: ``../shared/legacy-2020`` beside the checkout (or beside a worktree's parent)."""
+    return next((c for c in LEGACY_CANDIDATES if c.is_dir()), LEGACY_CANDIDATES[0])
+
+
 LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}  # with this, a one-machine Ray cluster binds to 127.0.0.1
 
 

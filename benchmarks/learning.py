@@ -168,7 +168,7 @@ def main() -> int:
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml",
                         help="whose simulated participants teach (default: the paper's, calibrated profile)")
     parser.add_argument("--oracle", action="store_true", help="today's default teacher instead (the bars apply)")
-    parser.add_argument("--legacy", type=Path, default=ROOT.parent.parent / "shared" / "legacy-2020",
+    parser.add_argument("--legacy", type=Path, default=common.legacy_2020(),
                         help="the 2020 participants, for the people's figures")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("learning.json"))
     args = parser.parse_args()

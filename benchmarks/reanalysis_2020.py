@@ -28,7 +28,6 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 IMPORT_GOAL_S = 60.0
 ANALYZE_GOAL_S = 30.0
-CANDIDATES = (ROOT.parent / "shared" / "legacy-2020", ROOT.parents[1] / "shared" / "legacy-2020")
 TABLES = {
     "dq_sets": ["task_name", "sets", "planned", "paper", "participants"],
     "dq_episodes": ["task_name", "condition", "sets", "episodes_min", "episodes_median", "episodes_max",
@@ -64,7 +63,7 @@ def markdown(frame: pd.DataFrame, columns: list[str]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--source", type=Path, default=next((c for c in CANDIDATES if c.is_dir()), CANDIDATES[0]))
+    parser.add_argument("--source", type=Path, default=common.legacy_2020())
     parser.add_argument("--keep", type=Path, help="copy the store and the report here")
     args = parser.parse_args(argv)
     if not args.source.is_dir():
