@@ -13,6 +13,7 @@ import yaml
 from helpers import DEMO, ROOT, study
 
 from analysis.calibration import fit, space, targets
+from study.errors import UsageError
 from study.importers.tips2020 import import_tips2020
 from study.protocol import ProtocolError, load_protocol, parse_protocol
 from study_cli.main import main
@@ -137,6 +138,12 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
     more = fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people,
                                  fit.Settings(budget=3, seed=1, people=2, teleop_episodes=1), 50))
     assert more.trials == 3 and more.loss <= first.loss  # resumed: one trial more, the best kept
+    other = fit.Settings(budget=4, seed=1, people=2, teleop_episodes=2)  # another objective: never mixed in
+    with pytest.raises(UsageError, match="teleop_episodes"):
+        fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people, other, 50))
+    with pytest.raises(UsageError, match="targets"):
+        fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit,
+                              {"teleop_return/teleop_action": (0.6, 0.1)}, settings, 50))
 
 
 def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_the_perception_fit(

@@ -21,13 +21,16 @@ Stages, per task of the people's store:
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
 SQLite storage file: running again with the same file resumes each study where it stopped (a
-resumed study's sampler is reseeded, so its later trials differ from an uninterrupted run's).
+resumed study's sampler is reseeded, so its later trials differ from an uninterrupted run's). A study
+records what its objective was made of (targets, settings other than the budget, the fit's version);
+a storage whose study was made of something else is refused, never mixed into.
 
 The loss of a target is ``z_mean**2 + z_sd**2`` (`targets.compare`), summed over the study's targets.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -42,6 +45,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.calibration import simulate, space, targets
+from study.errors import UsageError
 from study.teacher_profile import draw_teacher
 from tips.seeding import stable_hash
 from tips.tasks import Task, get_task
@@ -56,6 +60,7 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
+OBJECTIVE_VERSION = 2  # 2: joint perception and teaching studies on whole runs
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -152,7 +157,15 @@ def run_study(job: Job) -> StudyResult:
                                          multivariate=True, n_startup_trials=min(6, job.settings.budget))
     study = optuna.create_study(study_name=job.name, storage=open_storage(job.storage), sampler=sampler,
                                 direction="minimize", load_if_exists=True)
+    made_of = json.loads(json.dumps(objective_of(job)))  # as the storage gives it back
+    if study.trials and study.user_attrs.get("objective") != made_of:
+        had = study.user_attrs.get("objective")
+        differ = (f"other {', '.join(k for k in made_of if had.get(k) != made_of[k])}" if had
+                  else "an earlier version of the fit")
+        raise UsageError(f"{job.storage.removeprefix('sqlite:///')}: its study {job.name!r} was fitted with "
+                         f"{differ}; give --out another path (or remove that file) to fit afresh")
     if not study.trials:
+        study.set_user_attr("objective", made_of)
         study.enqueue_trial({k: min(max(v, p.low), p.high) if (p := _param(params, k)) else v
                              for k, v in start.items()})
 
@@ -178,6 +191,15 @@ def run_study(job: Job) -> StudyResult:
                        sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
                        time.perf_counter() - started, {k: float(v) for k, v in best.user_attrs.items()},
                        dict(best.params))
+
+
+def objective_of(job: Job) -> dict[str, Any]:
+    """What a study's losses depend on, apart from the budget: resuming is only sound when it is equal."""
+    s = job.settings
+    return {"version": OBJECTIVE_VERSION, "stage": job.stage, "task": job.task, "overrides": job.overrides,
+            "unit": job.unit, "cap": job.cap, "seed": s.seed, "people": s.people,
+            "people_teaching": s.people_teaching, "teleop_episodes": s.teleop_episodes, "horizon": s.horizon,
+            "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())}}
 
 
 def open_storage(url: str) -> Any:
