@@ -213,20 +213,7 @@ def _write_atomic(path: Path, state: dict[str, Any]) -> Path:
     leaves no temporary file and is one StoreError saying how to go on."""
     buffer = io.BytesIO()
     torch.save(state, buffer)
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "wb") as f:
-            f.write(buffer.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink(missing_ok=True)
-        raise StoreError(f"cannot write the checkpoint {path}: {exc.strerror or exc}; free some space (or fix "
-                         "the directory) and run the same command again: it resumes from the last finished "
-                         "episode") from None
+    _write_bytes_atomic(path, buffer.getvalue(), ": it resumes from the last finished episode")
     return path
 
 
@@ -1055,7 +1042,9 @@ def _put_keyed_row(db: sqlite3.Connection, table: str, values: dict[str, Any], k
                f"ON CONFLICT ({', '.join(key)}) {update}", [values[c] for c in cols])
 
 
-def _write_bytes_atomic(path: Path, content: bytes) -> None:
+def _write_bytes_atomic(path: Path, content: bytes, resumes: str = "") -> None:
+    """``content`` to ``path`` through a synced temporary file and a rename; a failed write leaves no
+    temporary file and is one StoreError saying how to go on (``resumes``: what the rerun does)."""
     tmp = path.with_suffix(f".tmp{os.getpid()}")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -1068,4 +1057,4 @@ def _write_bytes_atomic(path: Path, content: bytes) -> None:
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
         raise StoreError(f"cannot write the checkpoint {path}: {exc.strerror or exc}; free some space (or fix "
-                         "the directory) and run the same command again") from None
+                         f"the directory) and run the same command again{resumes}") from None
