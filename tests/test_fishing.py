@@ -340,7 +340,12 @@ def test_a_person_teaches_in_the_browser_and_sees_the_arm_drawn(tmp_path: Path) 
         errors: list[str] = []
         page.on("pageerror", lambda exc: errors.append(str(exc)))
         b = BrowserParticipant(page, shots)
-        b.begin(server.wait_url())
+        page.goto(server.wait_url())
+        b.wait_for("welcome")
+        b.click("#continue")
+        b.wait_for("start", ready="true")
+        b.click("#start-button")
+        b.wait_for("episode")
         page.keyboard.down("ArrowRight")
         page.wait_for_selector("#feedback-text.on", timeout=20_000)  # a loaded machine is slow
         b.shot("episode-fishing")

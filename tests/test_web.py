@@ -270,7 +270,12 @@ def test_a_killed_server_resumes_and_the_open_page_reconnects(tmp_path: Path, ch
     page = chromium.new_page(viewport={"width": 1280, "height": 860})
     b = BrowserParticipant(page, SHOTS / "resume")
     with StudyServer(protocol, data, 1, port=port) as server:
-        b.begin(server.wait_url())
+        page.goto(server.wait_url())
+        b.wait_for("welcome")
+        b.click("#continue")
+        b.wait_for("start", ready="true")
+        b.click("#start-button")
+        b.wait_for("episode")
         page.wait_for_timeout(1300)  # the store writes steps at least every second
         assert b.state()["page"] == "episode", "the episode ended before the kill"
         server.proc.send_signal(signal.SIGKILL)

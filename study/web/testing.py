@@ -133,15 +133,6 @@ class BrowserParticipant:
         for key in reversed(keys):
             self.page.keyboard.up(key)
 
-    def begin(self, url: str) -> dict[str, str]:
-        """Open ``url``, leave the welcome page and start the first round; the episode page's state."""
-        self.page.goto(url)
-        self.wait_for("welcome")
-        self.click("#continue")
-        self.wait_for("start", ready="true")
-        self.click("#start-button")
-        return self.wait_for("episode")
-
     def finish_episode(self, timeout: float = 90.0) -> dict[str, str]:
         return self.wait_any(("summary", "tlx"), timeout)
 
