@@ -4,12 +4,15 @@ Each task's test walks a participant through every page (welcome, instructions, 
 condition with held keys, the early stop, the NASA-TLX, a second condition, thanks) and saves a
 screenshot of each page under reports/ui/<task>/. CartPole also reloads the page mid-episode;
 LunarLander also sends a crafted NASA-TLX submission that the server refuses. Then: a server killed
-mid-episode and started again (the open tab reconnects), the session token off loopback with junk
+mid-episode and started again (the open tab reconnects, and resends NASA-TLX answers lost with a
+connection), the last page written before the server stops, the session token off loopback with junk
 messages, and the session's restart hook against an uninterrupted run.
 """
 
 from __future__ import annotations
 
+import asyncio
+import functools
 import json
 import os
 import re
@@ -19,6 +22,7 @@ import socket
 import sqlite3
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -117,6 +121,24 @@ def drop_mental_once(route: Any) -> None:
     server.on_message(lambda message: route.send(message))
 
 
+def lose_first_tlx(lost: list[dict[str, Any]], route: Any) -> None:
+    """Forward the page's websocket, except the first NASA-TLX submission: it is lost with the connection
+    (and kept in ``lost``)."""
+    server = route.connect_to_server()
+
+    def from_page(message: str | bytes) -> None:
+        msg = json.loads(message) if isinstance(message, str) else None
+        if isinstance(msg, dict) and msg.get("type") == "tlx" and not lost:
+            lost.append(msg)
+            route.close()
+            server.close()
+            return
+        server.send(message)
+
+    route.on_message(from_page)
+    server.on_message(lambda message: route.send(message))
+
+
 def run_tips_condition(b: BrowserParticipant, task: str) -> None:
     """Round 1 with held keys (CartPole: reloaded first, then re-run); round 2 ended early, mid-episode."""
     b.wait_for("start", ready="true")
@@ -154,8 +176,16 @@ def run_tips_condition(b: BrowserParticipant, task: str) -> None:
     b.click("#confirm-yes")
 
 
-def answer_tlx(b: BrowserParticipant, ratings: dict[str, int], name: str, craft: bool = False) -> None:
+def answer_tlx(b: BrowserParticipant, ratings: dict[str, int], name: str, craft: bool = False,
+               lose: bool = False) -> None:
+    """Fill and submit the NASA-TLX. ``craft``: a submission without one rating is refused first.
+    ``lose``: the first submission is lost with the connection, which the page must notice and resend."""
     b.wait_for("tlx")
+    lost: list[dict[str, Any]] = []
+    if lose:
+        b.page.route_web_socket("**/ws", functools.partial(lose_first_tlx, lost))
+        b.page.reload()
+        b.wait_for("tlx")
     if craft:  # the crafted submission goes through the page's own (re-opened) websocket
         b.page.route_web_socket("**/ws", drop_mental_once)
         b.page.reload()
@@ -171,6 +201,8 @@ def answer_tlx(b: BrowserParticipant, ratings: dict[str, int], name: str, craft:
     b.shot(name)
     b.submit_tlx()
     b.wait_any(("start", "thanks"))
+    if lose:
+        assert [m["answers"]["ratings"] for m in lost] == [ratings]
 
 
 @needs_chromium
@@ -296,7 +328,7 @@ def test_a_killed_server_resumes_and_the_open_page_reconnects(tmp_path: Path, ch
             b.hold(["ArrowRight"], 0.3)
             b.finish_episode()
             page.keyboard.press(" ")
-        answer_tlx(b, TLX_OTHER, "tlx")
+        answer_tlx(b, TLX_OTHER, "tlx", lose=True)
         b.wait_for("thanks")
         assert server.wait(60) == 0, server.output
     page.close()
@@ -307,6 +339,8 @@ def test_a_killed_server_resumes_and_the_open_page_reconnects(tmp_path: Path, ch
     assert killed > 0  # the steps flushed before the kill are kept with the interrupted episode
     # the killed session is marked interrupted when the participant is run again
     assert [r[0] for r in db.execute("SELECT status FROM sessions ORDER BY id")] == ["interrupted", "completed"]
+    stored = [json.loads(r[0]) for r in db.execute("SELECT answers FROM questionnaires")]
+    assert stored == [{"ratings": TLX_OTHER, "weights_choices": None}]  # the resent answers, stored once
 
 
 # ---------------------------------------------------------------------------------- the token, and junk
@@ -564,3 +598,56 @@ def test_reports_and_answers_cannot_grow_the_server() -> None:
         hub.receive(conn, json.dumps({"type": "action", "seq": seq, "action": "next"}))
     assert hub._inbox.qsize() <= MAX_INBOX
     assert hub.wait(seq, frozenset({"action"}))["action"] == "next"
+
+
+class SlowSocket:
+    """A websocket on a busy machine: each write takes ``delay`` seconds; what was written, in order."""
+
+    def __init__(self, delay: float) -> None:
+        self.delay = delay
+        self.written: list[Any] = []
+
+    async def send_text(self, text: str) -> None:
+        await asyncio.sleep(self.delay)
+        msg = json.loads(text)
+        self.written.append(msg.get("page", msg["type"]))
+
+    async def send_bytes(self, data: bytes) -> None:
+        await asyncio.sleep(self.delay)
+        self.written.append(len(data))
+
+    async def close(self, code: int) -> None:
+        self.written.append(("closed", code))
+
+
+def test_the_last_page_is_written_to_the_browser_before_the_server_may_stop() -> None:
+    loop = asyncio.new_event_loop()
+    threading.Thread(target=loop.run_forever, daemon=True).start()
+
+    def on_loop(coro: Any, timeout: float = 10.0) -> Any:
+        return asyncio.run_coroutine_threadsafe(coro, loop).result(timeout)
+
+    async def shut_down() -> None:
+        tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
+    try:
+        hub = Hub(loop=loop)
+        slow = SlowSocket(0.2)
+        first = hub.attach(slow)
+        asyncio.run_coroutine_threadsafe(hub.pump(first), loop)
+        hub.show({"page": "tlx"})
+        hub.show({"page": "thanks"})
+        assert hub.flush(timeout=10) is True
+        assert slow.written == ["tlx", "thanks"]
+        stalled = SlowSocket(60.0)  # a browser that stopped reading: flush gives up after its timeout
+        asyncio.run_coroutine_threadsafe(hub.pump(hub.attach(stalled)), loop)
+        hub.show({"page": "thanks"})
+        assert hub.flush(timeout=0.3) is False and stalled.written == []
+        on_loop(first.outbox.join())
+        assert slow.written[2:] == ["replaced", ("closed", 4000)]
+    finally:
+        on_loop(shut_down())
+        loop.call_soon_threadsafe(loop.stop)

@@ -152,18 +152,7 @@ def make_app(hub: Hub, token: str | None, title: str = "Study") -> ASGIApp:
         hub.loop = asyncio.get_running_loop()
         conn = hub.attach(ws)
 
-        async def send_loop() -> None:
-            while True:
-                item = await conn.outbox.get()
-                if item is None:
-                    await ws.close(code=4000)
-                    return
-                if isinstance(item, bytes):
-                    await ws.send_bytes(item)
-                else:
-                    await ws.send_text(item)
-
-        sender = asyncio.create_task(send_loop())
+        sender = asyncio.create_task(hub.pump(conn))
         try:
             while not conn.closed:
                 message = await ws.receive()

@@ -1,7 +1,8 @@
 """Where the websocket handler (the server's asyncio thread) and the session loop (the main thread) meet.
 
 The session thread shows pages (`Hub.show`), sends frames (`Hub.send_frame`, dropped rather than queued
-when the browser falls behind) and blocks for the participant's answers (`Hub.wait`). The websocket
+when the browser falls behind), blocks for the participant's answers (`Hub.wait`) and, before the
+server stops, for the last page to be written (`Hub.flush`). The websocket
 handler attaches connections (the newest wins and gets the current page at once), and hands over
 every message after `parse_client_message` has checked it; anything malformed is logged and ignored.
 Keys held are kept as one ``(event id, keys)`` tuple, so the session reads them in a single step.
@@ -10,12 +11,12 @@ Keys held are kept as one ``(event id, keys)`` tuple, so the session reads them 
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
 import json
 import logging
 import queue
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
@@ -175,11 +176,23 @@ class Hub:
         with self._lock:
             return self._reports.pop((kind, run), [])
 
-    def flush(self, timeout: float = 2.0) -> None:
-        """Wait (at most ``timeout``) until everything queued for the browser is sent."""
-        deadline = time.monotonic() + timeout
-        while self._conn is not None and self._conn.outbox.qsize() and time.monotonic() < deadline:
-            time.sleep(0.02)
+    def flush(self, timeout: float = 5.0) -> bool:
+        """Wait (at most ``timeout``) until everything queued for the connected browser so far is written
+        to its socket; whether it was (False: no browser, or it went away meanwhile)."""
+        conn, loop = self._conn, self.loop
+        if conn is None or loop is None or loop.is_closed():
+            return False
+        # Scheduled behind the puts `_post` has handed to the loop, so the join waits for those too.
+        try:
+            done = asyncio.run_coroutine_threadsafe(conn.outbox.join(), loop)
+        except RuntimeError:  # the loop closed meanwhile
+            return False
+        try:
+            done.result(timeout)
+        except (concurrent.futures.TimeoutError, concurrent.futures.CancelledError):
+            done.cancel()
+            return False
+        return True
 
     def _post(self, conn: Connection | None, item: str | bytes | None) -> None:
         if conn is not None and self.loop is not None and not self.loop.is_closed():
@@ -187,6 +200,23 @@ class Hub:
                 self.loop.call_soon_threadsafe(conn.outbox.put_nowait, item)
 
     # ------------------------------------------------------------------ the websocket handler (asyncio)
+
+    @staticmethod
+    async def pump(conn: Connection) -> None:
+        """Write what is queued for ``conn`` to its websocket until the end marker (None), which closes it.
+        Each item counts as done once written, which is what `flush` waits for."""
+        while True:
+            item = await conn.outbox.get()
+            try:
+                if item is None:
+                    await conn.ws.close(code=4000)
+                    return
+                if isinstance(item, bytes):
+                    await conn.ws.send_bytes(item)
+                else:
+                    await conn.ws.send_text(item)
+            finally:
+                conn.outbox.task_done()
 
     def attach(self, ws: Any) -> Connection:
         """A new connection becomes the participant's; an older one is told and closed."""

@@ -21,6 +21,7 @@
   let drawScheduled = false;
   let lastT = -1;
   let confirmSeq = null;
+  let sentTlx = null;       // the NASA-TLX answers sent and not yet acknowledged: {seq, message}
   let arrival = null;       // {t, at} of the last frame received, and the intervals not yet reported
   let intervals = [];
 
@@ -86,8 +87,13 @@
     let msg;
     try { msg = JSON.parse(text); } catch (e) { return; }
     if (msg.type === "page") showPage(msg);
-    else if (msg.type === "tlx_refused" && page && page.page === "tlx" && msg.seq === page.seq) showTlxErrors(msg.problems);
-    else if (msg.type === "tlx_saved" && page && page.page === "tlx" && msg.seq === page.seq) tlxSaved();
+    else if (msg.type === "tlx_refused" && page && page.page === "tlx" && msg.seq === page.seq) {
+      sentTlx = null;
+      showTlxErrors(msg.problems);
+    } else if (msg.type === "tlx_saved" && page && page.page === "tlx" && msg.seq === page.seq) {
+      sentTlx = null;
+      tlxSaved();
+    }
     else if (msg.type === "replaced") showPage({ type: "page", page: "replaced", seq: -1 });
   }
 
@@ -104,6 +110,10 @@
     body.ready = msg.ready ? "true" : "false";
     if ($("confirm").open) $("confirm").close();
     watched = new Set(msg.condition ? msg.condition.layout.filter((k) => k.used).map((k) => k.key) : []);
+    // The same questionnaire again means the connection was lost meanwhile; answers sent and not
+    // acknowledged may have been lost with it, so they go again (the server takes the first copy).
+    if (sentTlx && (msg.page !== "tlx" || sentTlx.seq !== msg.seq)) sentTlx = null;
+    if (sentTlx && same) send(sentTlx.message);
     if (msg.page !== "tlx" || !same) {
       const render = { welcome: renderWelcome, start: renderStart, episode: renderEpisode, summary: renderSummary,
                        tlx: renderTlx, thanks: renderThanks, stopped: renderStopped }[msg.page];
@@ -447,7 +457,8 @@
     }
     if (Object.keys(missing).length) { showTlxErrors(missing); return; }
     lockTlx(true, "Sending\u2026");
-    send({ type: "tlx", seq: page.seq, answers: { ratings, weights_choices: choices } });
+    sentTlx = { seq: page.seq, message: { type: "tlx", seq: page.seq, answers: { ratings, weights_choices: choices } } };
+    send(sentTlx.message);
   }
 
   function showTlxErrors(problems) {
