@@ -40,6 +40,7 @@ from study.simulation import simulated_participant
 from study.store import PRACTICE
 from study.tables import load_tables
 from tips.agents import make_agent
+from tips.dynamics import explore_once
 from tips.rollout import Evaluator
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,12 +69,15 @@ def bare_participant(protocol, pid: int, stored: dict[str, list[float]], task_na
     blocks = ([(None, -1)] if protocol.episodes.practice else []) + [
         (protocol.condition(c), i) for i, c in enumerate(a.conditions)]
     steps, mismatches = 0, []
+    explored = None
     for condition, position in blocks:
         info = condition_info(protocol, pid, task, condition, position, protocol.episodes.max_per_condition)
         agent = make_agent(info.method, task, design.agent_seed(a.seed, info.condition))
         env = task.make_env()
         participant.begin_condition(info)
-        agent.prepare(env)
+        if agent.explores and explored is None:  # one exploration per set, as the session makes it
+            explored = explore_once(task, design.exploration_seed(a.seed), env)
+        agent.prepare(env, explored if agent.explores else None)
         evaluator = None
         if agent.learns and not info.practice:
             evaluator = Evaluator(task, design.evaluation_seeds(a.seed, protocol.episodes.evaluation_rollouts))

@@ -101,6 +101,11 @@ def set_seed(protocol: Protocol, participant: int, task: str) -> int:
     return _seed(protocol.seed, participant, "task", task)
 
 
+def exploration_seed(participant_seed: int) -> int:
+    """Seed of a participant's one exploration phase, shared by the set's conditions that explore."""
+    return _seed(participant_seed, "exploration")
+
+
 def episode_seed(participant_seed: int, episode: int) -> int:
     """Environment seed of episode ``episode`` (0-based): the same in every condition of a participant."""
     return _seed(participant_seed, "episode", episode)

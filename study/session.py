@@ -2,7 +2,8 @@
 
     practice (action-space teleoperation, not analysed)
     for each condition in the participant's counterbalanced order:
-        agent = make_agent(method, task, seed); agent.prepare(env)   (or restore the checkpoint)
+        agent = make_agent(method, task, seed); agent.prepare(env)   (or restore the checkpoint;
+            the conditions that explore share one exploration phase per set)
         for each episode up to max_episodes, until the participant stops:
             every step: h = participant.feedback(view); a = agent.act(s, h); s' = env.step(a)
             agent.end_episode(); evaluate the policy alone; checkpoint; commit the episode
@@ -40,6 +41,7 @@ from study.protocol import Condition, Protocol, protocol_diff
 from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader
 from study.tlx import validate_answers
 from tips.agents import make_agent
+from tips.dynamics import explore_once
 from tips.rollout import Evaluator
 from tips.tasks import Task
 from tips.teachers.tlx import ConditionExperience
@@ -135,6 +137,7 @@ class ParticipantRun:
         self.attempt = 0
         self.session_id = 0
         self.running_episode: int | None = None
+        self._explored: dict[str, Any] | None = None
 
     # ---- conditions
 
@@ -157,7 +160,7 @@ class ParticipantRun:
         done = self.store.completed_episodes(self.pid, self.tname, self.attempt, cid)
         decision = self.restore(agent, cid, len(done), None) if done else None
         if not done:
-            agent.prepare(env)
+            agent.prepare(env, self.exploration(env) if agent.explores else None)
         # what a restart of the first episode goes back to (later episodes go back to their checkpoint)
         initial = None if done else _serialise({"agent": agent.state_dict(),
                                                 "participant": self.participant.state_dict()})
@@ -196,6 +199,13 @@ class ParticipantRun:
             self.give_questionnaire(info)
         self.store.finish_condition(self.pid, self.tname, self.attempt, cid, "participant" if stop else "max_episodes")
         faults.reached("condition_ended")
+
+    def exploration(self, env: gym.Env) -> dict[str, Any]:
+        """The set's one exploration phase (made by the first condition that needs it): every condition
+        that explores starts from the same FDM, as every condition meets the same episode seeds."""
+        if self._explored is None:
+            self._explored = explore_once(self.task, design.exploration_seed(self.assignment.seed), env)
+        return self._explored
 
     def restore(self, agent: Any, cid: str, k: int, initial: bytes | None) -> dict[str, Any] | None:
         """Agent and participant as they were before episode ``k``: the checkpoint after episode k - 1,

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from tips.agents import METHOD_NAMES, make_agent
-from tips.dynamics import inverse_dynamics
+from tips.dynamics import explore_once, inverse_dynamics
 from tips.feedback import NO_FEEDBACK, Feedback
 from tips.tasks import get_task
 from tips.teachers import TeacherParams
@@ -237,3 +237,32 @@ def test_a_short_seeded_cartpole_run_with_a_simulated_teacher_improves_the_polic
     before = float(Evaluator(task, seeds).returns(untaught.policy).mean())
     after = max(e.evaluation for e in history)
     assert len(history) == 4 and after >= before + 50, (before, [e.evaluation for e in history])
+
+
+def test_agents_that_explore_can_start_from_one_shared_exploration() -> None:
+    task = get_task("cartpole", **TINY)
+    env = task.make_env()
+    explored = explore_once(task, 5, env)
+    again = explore_once(task, 5, env)
+    other = explore_once(task, 6, env)
+    e = explored["experience"]["data"]
+    np.testing.assert_array_equal(e["obs"], again["experience"]["data"]["obs"])  # from the seed alone
+    assert len(e["obs"]) == task.n_explore and not np.array_equal(e["obs"], other["experience"]["data"]["obs"])
+    tips, teleop = make_agent("tips", task, seed=1), make_agent("teleop_state", task, seed=2)
+    assert tips.explores and teleop.explores and not make_agent("dcoach", task, seed=3).explores
+    tips.prepare(env, explored)
+    teleop.prepare(env, explored)
+    for agent in (tips, teleop):
+        np.testing.assert_array_equal(agent.dynamics.experience.all()["obs"], e["obs"])
+        for name, value in agent.dynamics.model.state_dict().items():
+            torch.testing.assert_close(value, explored["model"][name], rtol=0, atol=0)
+    before = {k: v.clone() for k, v in teleop.dynamics.model.state_dict().items()}
+    for obs in observations(task, 20):  # TIPS learns: its FDM and E change, its sharers' do not
+        tips.act(obs, Feedback(h=np.array([1, 0], dtype=np.int8)))
+        tips.observe(obs)
+    tips.end_episode()
+    assert len(tips.dynamics.experience) == task.n_explore + 20 == len(e["obs"]) + 20
+    assert len(teleop.dynamics.experience) == task.n_explore
+    changed = [k for k, v in tips.dynamics.model.state_dict().items() if not torch.equal(v, before[k])]
+    assert changed and all(torch.equal(v, before[k]) for k, v in teleop.dynamics.model.state_dict().items())
+    assert all(torch.equal(v, again["model"][k]) for k, v in explored["model"].items())

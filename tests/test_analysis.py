@@ -114,8 +114,9 @@ def test_the_report_has_every_section_figure_and_table_and_no_nan(report) -> Non
     for table in (out / "tables").iterdir():
         assert not re.search(r"\bnan\b", visible_text(table.read_text()), re.I), table.name
     # the numbers in APA style, and the paper's analyses are there
-    assert re.search(r"χ²\(3\) = \d+\.\d\d, p [=<] \.\d{3}", text)
-    assert re.search(r"T = \d+\.\d, p [=<] \.\d{3}", text)
+    p_value = r"p (= 1\.000|[=<] \.\d{3})"  # no leading zero below 1
+    assert re.search(r"χ²\(3\) = \d+\.\d\d, " + p_value, text)
+    assert re.search(r"T = \d+\.\d, " + p_value, text)
     for words in ("Friedman", "Wilcoxon", "rank-biserial", "Holm", "repeated-measures ANOVA", "mixed model",
                   "Order effects", "carried forward", "TIPS vs D-COACH", "Only each participant's latest attempt",
                   "left out (--skip-baselines)", "williams", "Protocol hash"):

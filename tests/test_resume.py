@@ -14,12 +14,15 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import torch
 from helpers import ROOT, assert_same_data, small_protocol, study
 
 from study import design
 from study.faults import PHASES
 from study.protocol import load_protocol
+from tips.dynamics import explore_once
 
 
 def first_learning_episode(protocol: Path, participant: int) -> int:
@@ -134,3 +137,18 @@ def alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def test_the_conditions_that_explore_start_from_the_sets_one_exploration(clean: tuple[Path, Path]) -> None:
+    protocol, data = clean
+    p = load_protocol(protocol)
+    a = design.assign(p, 1)
+    task = p.make_task(1, a.task)
+    explored = explore_once(task, design.exploration_seed(a.seed), task.make_env())["experience"]["data"]["obs"]
+    kept = {}
+    for cid in ("teleop_state", "tips"):
+        (last,) = sorted((data / "checkpoints").rglob(f"{cid}.ep*[0-9].pt"))
+        kept[cid] = torch.load(last, weights_only=False)["agent"]["dynamics"]["experience"]["data"]["obs"]
+        np.testing.assert_array_equal(kept[cid][:task.n_explore], explored)  # E starts with the shared exploration
+        assert len(kept[cid]) > task.n_explore  # and goes on with the condition's own steps
+    assert not np.array_equal(kept["teleop_state"][task.n_explore:], kept["tips"][task.n_explore:])

@@ -17,6 +17,7 @@ velocities, "a forward dynamics model in the joint-angle space", section 4.2.2):
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -54,6 +55,15 @@ def inverse_dynamics(
         change = change / state_scale
     change = change.norm(dim=-1).masked_fill(~ties, float("inf"))
     return int(change.argmin())
+
+
+def explore_once(task: Task, seed: int, env: gym.Env) -> dict[str, Any]:
+    """The exploration phase (N_e samples, the first FDM fit) from ``seed`` alone, as a `Dynamics.state_dict`
+    that exploring agents start from (``prepare(env, explored)``): one exploration shared by several of them."""
+    rng_seed, fdm_seed = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(2))
+    dynamics = Dynamics(task, fdm_seed, np.random.Generator(np.random.PCG64(rng_seed)))
+    dynamics.explore(env)
+    return dynamics.state_dict()
 
 
 class Dynamics:
@@ -144,13 +154,20 @@ class Dynamics:
         self.trained = True
 
     def train_steps(self, steps: int) -> float:
-        """``steps`` Adam steps on batches from E; returns the last loss."""
+        """``steps`` Adam steps on batches drawn from E with replacement; returns the last loss."""
         loss = torch.tensor(float("nan"))
+        if steps <= 0:
+            return float(loss)
+        # E as FDM inputs and targets once, then each batch indexed from them (the rows a per-batch
+        # conversion would give, without its cost per step)
+        data = self.experience.all()
+        obs = torch.as_tensor(data["obs"])[:, self.dims]
+        inputs = torch.cat([obs, self.encode(data["action"])], dim=-1)
+        targets = torch.as_tensor(data["next_obs"])[:, self.dims] - obs
+        size, batch = len(obs), self.task.fdm_batch
         for _ in range(steps):
-            batch = self.experience.sample(self.rng, self.task.fdm_batch)
-            obs = torch.as_tensor(batch["obs"])[:, self.dims]
-            inputs = torch.cat([obs, self.encode(batch["action"])], dim=-1)
-            loss, grads = self.model.gradients(inputs, torch.as_tensor(batch["next_obs"])[:, self.dims] - obs)
+            idx = torch.from_numpy(self.rng.integers(0, size, size=batch))
+            loss, grads = self.model.gradients(inputs[idx], targets[idx])
             self._adam.apply(grads)
         return float(loss.detach())
 
@@ -212,6 +229,10 @@ class Dynamics:
     def state_dict(self) -> dict[str, Any]:
         return {"model": self.model.state_dict(), "optimiser": self.optimiser.state_dict(),
                 "experience": self.experience.state_dict(), "trained": self.trained, "executed": self._executed}
+
+    def start_from(self, explored: dict[str, Any]) -> None:
+        """Continue from a shared exploration (`explore_once`); a deep copy, so its sharers stay apart."""
+        self.load_state_dict(copy.deepcopy(explored))
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.model.load_state_dict(state["model"])

@@ -1,7 +1,8 @@
 """The methods. Every agent has the same protocol:
 
-- ``prepare(env)``: anything before the first episode (TIPS and state teleoperation explore N_e
-  steps and fit the FDM);
+- ``prepare(env, explored=None)``: anything before the first episode (agents that ``explores``, TIPS
+  and state teleoperation, explore N_e steps and fit the FDM, or start from ``explored``, one
+  exploration shared by several agents: `tips.dynamics.explore_once`);
 - ``act(obs, feedback) -> action``: one step, given this step's `tips.feedback.Feedback`;
 - ``observe(next_obs)``: the outcome of that action;
 - ``end_episode()``;

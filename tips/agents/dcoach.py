@@ -33,6 +33,7 @@ class DCoachAgent:
 
     method = "dcoach"
     learns = True
+    explores = False
     space = "action"
 
     def __init__(self, task: Task, seed: int) -> None:
@@ -49,7 +50,7 @@ class DCoachAgent:
         self.last = StepInfo()
         self._previous: tuple[np.ndarray, Action] | None = None
 
-    def prepare(self, env: gym.Env) -> None:
+    def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
         """D-COACH needs no exploration phase."""
 
     def label(self, action: Action, h: np.ndarray) -> Action:

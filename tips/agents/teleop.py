@@ -27,6 +27,7 @@ from tips.tasks import Task
 
 class _Teleoperation:
     learns = False
+    explores = False  # whether `prepare` explores (and can start from a shared exploration instead)
 
     def __init__(self, task: Task) -> None:
         self.task = task
@@ -47,7 +48,7 @@ class ActionTeleop(_Teleoperation):
         (rng_seed,) = agent_seeds(seed, 1)
         self.rng = np.random.Generator(np.random.PCG64(rng_seed))
 
-    def prepare(self, env: gym.Env) -> None:
+    def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
         """Nothing to prepare."""
 
     def act(self, obs: np.ndarray, feedback: Feedback) -> Action:
@@ -88,6 +89,7 @@ class StateTeleop(_Teleoperation):
 
     method = "teleop_state"
     space = "state"
+    explores = True
 
     def __init__(self, task: Task, seed: int) -> None:
         super().__init__(task)
@@ -95,9 +97,12 @@ class StateTeleop(_Teleoperation):
         self.rng = np.random.Generator(np.random.PCG64(rng_seed))
         self.dynamics = Dynamics(task, fdm_seed, self.rng)
 
-    def prepare(self, env: gym.Env) -> None:
-        """The exploration phase: N_e samples and the first FDM fit, as in TIPS."""
-        self.dynamics.explore(env)
+    def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
+        """The exploration phase: N_e samples and the first FDM fit, as in TIPS (or the shared ``explored``)."""
+        if explored is None:
+            self.dynamics.explore(env)
+        else:
+            self.dynamics.start_from(explored)
 
     def act(self, obs: np.ndarray, feedback: Feedback) -> Action:
         h = feedback.h if feedback.given else np.zeros(self.task.n_features, dtype=np.int8)

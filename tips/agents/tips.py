@@ -34,6 +34,7 @@ class TipsAgent:
 
     method = "tips"
     learns = True
+    explores = True
     space = "state"
 
     def __init__(self, task: Task, seed: int) -> None:
@@ -45,9 +46,13 @@ class TipsAgent:
         self.t = 0
         self.last = StepInfo()
 
-    def prepare(self, env: gym.Env) -> None:
-        """The exploration phase: N_e samples and the first FDM fit."""
-        self.dynamics.explore(env)
+    def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
+        """The exploration phase: N_e samples and the first FDM fit; or, given ``explored``
+        (`tips.dynamics.explore_once`), that shared one."""
+        if explored is None:
+            self.dynamics.explore(env)
+        else:
+            self.dynamics.start_from(explored)
 
     def act(self, obs: np.ndarray, feedback: Feedback) -> Action:
         task = self.task
