@@ -15,6 +15,7 @@ import yaml
 from helpers import study
 
 from analysis.fishing import REFERENCE_ENV, figure_specs, fishing_runs, load_reference
+from benchmarks.fishing_labels import SOURCES, clone_run, labeler
 from study.protocol import load_protocol
 from study.tables import load_tables
 from study.web.testing import CHROMIUM, BrowserParticipant, StudyServer, launch_chromium
@@ -31,7 +32,7 @@ from tips.envs.fishing import (
 )
 from tips.tasks import get_task
 from tips.teachers import TeacherParams, make_teacher
-from tips.teachers.fishing import fishing_action, fishing_state_signs, heights, jacobian
+from tips.teachers.fishing import fishing_action, fishing_state_signs, fishing_wanted, heights, jacobian
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "fishing.yaml"
@@ -376,3 +377,26 @@ def test_a_person_teaches_in_the_browser_and_sees_the_arm_drawn(tmp_path: Path) 
     steps = load_tables(store)["steps"].sort_values("t")
     feedback = steps[["feedback_0", "feedback_1"]].to_numpy()
     assert len(feedback) == 30 and (feedback == [1, 0]).all(axis=1).any() and (feedback == [0, 0]).all(axis=1).any()
+
+
+def test_the_label_diagnostic_labels_what_each_rule_says() -> None:
+    task = get_task("fishing", n_explore=300, fdm_epochs=2, n_action_samples=50)
+    env = task.make_env()
+    tips = make_agent("tips", task, 0)
+    tips.prepare(env)
+    obs, _ = env.reset(seed=20_000)
+    for _ in range(task.max_steps):  # the plan executed: the ball ends at rest in the cup, the arm still
+        obs, *_ = env.step(fishing_action(obs))
+    params = TeacherParams()
+    h, phase = fishing_wanted(obs, params.look_ahead("fishing"), np.asarray(params.dead_bands("fishing", "state", 2)))
+    assert phase == "rest" and not h.any()
+    labels = {s: labeler(s, tips, params) for s in SOURCES}
+    assert labels["tips_corrections"](obs) is None and labels["tips_hold"](obs) is None
+    assert labels["tips_all"](obs) is not None  # a stay label
+    np.testing.assert_array_equal(labels["oracle"](obs), np.zeros(3))
+    moving = obs.copy()
+    # the flange at 0.1 m/s (visible motion; 1 cm in the teacher's one-step look-ahead, inside the band)
+    moving[3:6] = np.linalg.pinv(jacobian(obs[0:3])) @ np.array([0.1, 0.0])
+    assert labels["tips_hold"](moving) is not None and labels["tips_corrections"](moving) is None
+    run = clone_run(("tips_all", 0, 2, 1, 5, 0.3, 1, {"n_explore": 300, "fdm_epochs": 2, "n_action_samples": 50}))
+    assert [(h["iteration"], h["labels"]) for h in run["history"]] == [(0, task.max_steps), (1, 2 * task.max_steps)]
