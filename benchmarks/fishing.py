@@ -27,6 +27,10 @@ script exits 1 when the bar fails, 2 when the run was too short to judge it (few
 
     python -m benchmarks.fishing [--seeds 8] [--episodes 100] [--rollouts 10] [--workers 2]
                                  [--speed-steps 3000] [--skip-speed] [--skip-learning] [--out PATH]
+                                 [--task FIELD=VALUE ...] [--teacher FIELD=VALUE ...]
+
+``--task`` and ``--teacher`` try a variant (e.g. ``--task immediate_updates=0 --task replay_updates=2``);
+a task field or teacher parameter that does not exist, or a bad value, is refused with its name.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from benchmarks import common
 from study.protocol import load_protocol
@@ -161,11 +166,11 @@ def references(rollouts: int) -> list[dict[str, Any]]:
     return out
 
 
-def teach_run(job: tuple[int, int, int, dict[str, Any]]) -> dict[str, Any]:
+def teach_run(job: tuple[int, int, int, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
     """One seed: TIPS with the simulated state teacher, evaluated after every episode."""
     common.single_thread()
-    seed, episodes, rollouts, teacher = job
-    task = get_task("fishing")
+    seed, episodes, rollouts, teacher, overrides = job
+    task = get_task("fishing", **overrides)
     t0 = time.perf_counter()
     agent = make_agent("tips", task, seed)
     params = TeacherParams.from_dict(teacher)
@@ -192,6 +197,17 @@ def teach_run(job: tuple[int, int, int, dict[str, Any]]) -> dict[str, Any]:
     return {"seed": seed, "seconds": time.perf_counter() - t0, "episodes": history,
             "untrained": {"landed": float(np.mean(untrained.landed)), "return": float(np.mean(untrained.returns))},
             "taught": sum(not h["carried"] for h in history)}
+
+
+def settings(pairs: list[str], parser: argparse.ArgumentParser, option: str) -> dict[str, Any]:
+    """``FIELD=VALUE`` pairs as a dict, each value read as YAML (``0.03``, ``[0.05, 0.04]``, ``true``)."""
+    out = {}
+    for pair in pairs:
+        field, sep, value = pair.partition("=")
+        if not sep or not field:
+            parser.error(f"{option} {pair!r}: write FIELD=VALUE")
+        out[field] = yaml.safe_load(value)
+    return out
 
 
 def rolling(values: list[float], window: int = 10) -> np.ndarray:
@@ -252,10 +268,21 @@ def main() -> int:
     parser.add_argument("--skip-speed", action="store_true")
     parser.add_argument("--skip-learning", action="store_true")
     parser.add_argument("--protocol", type=Path, default=PROTOCOL, help="whose simulated teacher to use")
+    parser.add_argument("--task", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a fishing task field for this run, e.g. immediate_updates=0 (repeatable)")
+    parser.add_argument("--teacher", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a teacher parameter over the protocol's, e.g. reaction_delay=0 (repeatable)")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("fishing.json"))
     args = parser.parse_args()
     if args.episodes < 1 or args.seeds < 1 or args.rollouts < 1:
         parser.error("--episodes, --seeds and --rollouts must be at least 1")
+    teacher = {**load_protocol(args.protocol).simulated.teacher, **settings(args.teacher, parser, "--teacher")}
+    overrides = settings(args.task, parser, "--task")
+    try:  # refused before anything runs, with the field's name, rather than in every worker
+        get_task("fishing", **overrides)
+        TeacherParams.from_dict(teacher)
+    except ValueError as exc:
+        parser.error(str(exc))
     payload: dict[str, Any] = {"args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}}
     status = 0
     if not args.skip_speed:
@@ -273,8 +300,7 @@ def main() -> int:
                            [[r["policy"], f"{r['landed']:.0%}", f"{r['rested']:.0%}", f"{r['return']:.1f}"]
                             for r in refs]))
         print()
-        teacher = load_protocol(args.protocol).simulated.teacher
-        jobs = [(seed, args.episodes, args.rollouts, dict(teacher)) for seed in range(args.seeds)]
+        jobs = [(seed, args.episodes, args.rollouts, teacher, overrides) for seed in range(args.seeds)]
         t0 = time.perf_counter()
         runs = []
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -296,7 +322,8 @@ def main() -> int:
             status = 2
         else:
             status = common.exit_code([the_bar])
-        payload |= {"teacher": teacher, "eval_seeds": [EVAL_SEED_BASE + k for k in range(args.rollouts)],
+        payload |= {"teacher": teacher, "task_overrides": overrides,
+                    "eval_seeds": [EVAL_SEED_BASE + k for k in range(args.rollouts)],
                     "bar": {"verdict": verdict, "line": str(the_bar), "partial": verdict == "PARTIAL"},
                     "tables": {"seeds": {"headers": headers, "rows": rows},
                                "curve": {"headers": curve_headers, "rows": curve_rows}},
