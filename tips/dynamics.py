@@ -230,9 +230,13 @@ class Dynamics:
         return {"model": self.model.state_dict(), "optimiser": self.optimiser.state_dict(),
                 "experience": self.experience.state_dict(), "trained": self.trained, "executed": self._executed}
 
-    def start_from(self, explored: dict[str, Any]) -> None:
-        """Continue from a shared exploration (`explore_once`); a deep copy, so its sharers stay apart."""
-        self.load_state_dict(copy.deepcopy(explored))
+    def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
+        """The exploration phase (`explore`), or continue from a shared one (`explore_once`) instead: a deep
+        copy of ``explored``, so its sharers stay apart."""
+        if explored is None:
+            self.explore(env)
+        else:
+            self.load_state_dict(copy.deepcopy(explored))
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.model.load_state_dict(state["model"])

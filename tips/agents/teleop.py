@@ -99,10 +99,7 @@ class StateTeleop(_Teleoperation):
 
     def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
         """The exploration phase: N_e samples and the first FDM fit, as in TIPS (or the shared ``explored``)."""
-        if explored is None:
-            self.dynamics.explore(env)
-        else:
-            self.dynamics.start_from(explored)
+        self.dynamics.prepare(env, explored)
 
     def act(self, obs: np.ndarray, feedback: Feedback) -> Action:
         h = feedback.h if feedback.given else np.zeros(self.task.n_features, dtype=np.int8)

@@ -49,10 +49,7 @@ class TipsAgent:
     def prepare(self, env: gym.Env, explored: dict[str, Any] | None = None) -> None:
         """The exploration phase: N_e samples and the first FDM fit; or, given ``explored``
         (`tips.dynamics.explore_once`), that shared one."""
-        if explored is None:
-            self.dynamics.explore(env)
-        else:
-            self.dynamics.start_from(explored)
+        self.dynamics.prepare(env, explored)
 
     def act(self, obs: np.ndarray, feedback: Feedback) -> Action:
         task = self.task
