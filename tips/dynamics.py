@@ -28,7 +28,7 @@ import torch
 from tips.buffers import ArrayBuffer
 from tips.models import ForwardModel, seeded
 from tips.tasks import Task
-from tips.training import AdamStep
+from tips.training import AdamStep, train_mse
 
 
 def inverse_dynamics(
@@ -155,21 +155,17 @@ class Dynamics:
 
     def train_steps(self, steps: int) -> float:
         """``steps`` Adam steps on batches drawn from E with replacement; returns the last loss."""
-        loss = torch.tensor(float("nan"))
         if steps <= 0:
-            return float(loss)
-        # E as FDM inputs and targets once, then each batch indexed from them (the rows a per-batch
-        # conversion would give, without its cost per step)
+            return float("nan")
+        # E as the network's inputs and targets once, each batch indexed from them: the rows a per-batch
+        # conversion and scaling would give, without their cost per step
         data = self.experience.all()
         obs = torch.as_tensor(data["obs"])[:, self.dims]
-        inputs = torch.cat([obs, self.encode(data["action"])], dim=-1)
-        targets = torch.as_tensor(data["next_obs"])[:, self.dims] - obs
-        size, batch = len(obs), self.task.fdm_batch
-        for _ in range(steps):
-            idx = torch.from_numpy(self.rng.integers(0, size, size=batch))
-            loss, grads = self.model.gradients(inputs[idx], targets[idx])
-            self._adam.apply(grads)
-        return float(loss.detach())
+        inputs = self.model.scaled_inputs(torch.cat([obs, self.encode(data["action"])], dim=-1))
+        targets = self.model.scaled_deltas(torch.as_tensor(data["next_obs"])[:, self.dims] - obs)
+        size, batch, draw = len(obs), self.task.fdm_batch, self.rng.integers
+        batches = (torch.from_numpy(draw(0, size, size=batch)) for _ in range(steps))
+        return float(train_mse(self.model.net, self._adam, inputs, targets, batches))
 
     def end_episode(self) -> None:
         """Algorithm 3's per-episode FDM update from E (unless the task freezes the model)."""

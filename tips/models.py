@@ -62,17 +62,23 @@ class ForwardModel(nn.Module):
         self.out_mean.copy_(deltas.mean(0))
         self.out_std.copy_(deltas.std(0).clamp_min(1e-8))
 
+    def scaled_inputs(self, inputs: torch.Tensor) -> torch.Tensor:
+        """[s, a] as the network sees them (normalised)."""
+        return (inputs - self.in_mean) / self.in_std
+
+    def scaled_deltas(self, deltas: torch.Tensor) -> torch.Tensor:
+        """Changes of state as the network predicts them (normalised): its training targets."""
+        return (deltas - self.out_mean) / self.out_std
+
     def normalised_delta(self, inputs: torch.Tensor) -> torch.Tensor:
-        return mlp_forward(self.net, (inputs - self.in_mean) / self.in_std)
+        return mlp_forward(self.net, self.scaled_inputs(inputs))
 
     def loss(self, inputs: torch.Tensor, deltas: torch.Tensor) -> torch.Tensor:
-        target = (deltas - self.out_mean) / self.out_std
-        return nn.functional.mse_loss(self.normalised_delta(inputs), target)
+        return nn.functional.mse_loss(self.normalised_delta(inputs), self.scaled_deltas(deltas))
 
     def gradients(self, inputs: torch.Tensor, deltas: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """`loss` and its gradients per parameter, as autograd gives them (`tips.training.mlp_gradients`)."""
-        return mlp_gradients(self.net, (inputs - self.in_mean) / self.in_std, "mse",
-                             (deltas - self.out_mean) / self.out_std)
+        return mlp_gradients(self.net, self.scaled_inputs(inputs), "mse", self.scaled_deltas(deltas))
 
     def predict(self, obs: torch.Tensor, inputs: torch.Tensor) -> torch.Tensor:
         """Absolute next state for a batch; ``inputs`` is [obs, encoded action]."""

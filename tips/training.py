@@ -20,7 +20,7 @@ stored data do not depend on which of the two ran.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -74,8 +74,12 @@ class AdamStep:
     @torch.no_grad()
     def apply(self, grads: Sequence[torch.Tensor]) -> None:
         """Adam's update with ``grads`` (one per parameter, in the optimiser's order)."""
-        grads = list(grads)
-        steps, avgs, squares = self._state()
+        self._update(*self._state(), list(grads), one_count=False)
+
+    def _update(self, steps: list[torch.Tensor], avgs: list[torch.Tensor], squares: list[torch.Tensor],
+                grads: list[torch.Tensor], one_count: bool) -> None:
+        """The update on state already looked up; ``one_count``: every parameter has taken as many steps
+        (so one step count is read for all)."""
         group = self.group
         lr, eps = group["lr"], group["eps"]
         beta1, beta2 = group["betas"]
@@ -83,7 +87,7 @@ class AdamStep:
         torch._foreach_lerp_(avgs, grads, 1 - beta1)
         torch._foreach_mul_(squares, beta2)
         torch._foreach_addcmul_(squares, grads, grads, 1 - beta2)
-        counts = [s.item() for s in steps]
+        counts = [steps[0].item()] * len(steps) if one_count else [s.item() for s in steps]
         step_size = [(lr / (1 - beta1 ** n)) * -1 for n in counts]
         correction = [(1 - beta2 ** n) ** 0.5 for n in counts]
         denominator = torch._foreach_sqrt(squares)
@@ -110,6 +114,43 @@ def _layers(net: nn.Sequential) -> tuple[list[nn.Linear], list[float]]:
     return linear, [m.negative_slope for m in slopes]
 
 
+# The functions behind F.linear, F.leaky_relu and F.mse_loss (mean), and the resolved backward overloads:
+# the same kernels without the Python wrappers' argument handling.
+_linear = torch._C._nn.linear
+_leaky_relu = torch._C._nn.leaky_relu
+_mse_mean = torch._C._nn.mse_loss
+_MEAN = 1
+_mse_backward = aten.mse_loss_backward.default
+_leaky_relu_backward = aten.leaky_relu_backward.default
+
+
+def _forward(weights: list[torch.Tensor], biases: list[torch.Tensor], slopes: list[float], x: torch.Tensor
+             ) -> tuple[torch.Tensor, list[torch.Tensor], list[torch.Tensor]]:
+    """The output, each layer's input and each hidden layer's pre-activation."""
+    inputs, pre = [x], []
+    h = x
+    last = len(weights) - 1
+    for i in range(last + 1):
+        h = _linear(h, weights[i], biases[i])
+        if i < last:
+            pre.append(h)
+            h = _leaky_relu(h, slopes[i])
+            inputs.append(h)
+    return h, inputs, pre
+
+
+def _backward(weights: list[torch.Tensor], slopes: list[float], inputs: list[torch.Tensor],
+              pre: list[torch.Tensor], g: torch.Tensor) -> list[torch.Tensor]:
+    """The parameters' gradients (in ``net.parameters()`` order) from the output's gradient ``g``."""
+    grads: list[torch.Tensor] = []
+    for i in range(len(weights) - 1, -1, -1):
+        grads.append(g.sum(0))  # bias: the broadcast reduced, as autograd's sum_to does
+        grads.append(g.t().mm(inputs[i]))  # weight: addmm's mat2 (weight.t()) backward, transposed back
+        if i > 0:
+            g = _leaky_relu_backward(g.mm(weights[i]), pre[i - 1], slopes[i - 1], False)
+    return grads[::-1]
+
+
 @torch.no_grad()
 def mlp_gradients(net: nn.Sequential, x: torch.Tensor, head: str, target: torch.Tensor,
                   centre: torch.Tensor | None = None,
@@ -121,22 +162,16 @@ def mlp_gradients(net: nn.Sequential, x: torch.Tensor, head: str, target: torch.
     (of the output as logits against class indices ``target``: `tips.models.DiscretePolicy`).
     """
     linear, slopes = _layers(net)
-    inputs, pre = [x], []
-    h = x
-    for i, layer in enumerate(linear):
-        h = F.linear(h, layer.weight, layer.bias)
-        if i < len(slopes):
-            pre.append(h)
-            h = F.leaky_relu(h, slopes[i])
-            inputs.append(h)
+    weights = [layer.weight for layer in linear]
+    h, inputs, pre = _forward(weights, [layer.bias for layer in linear], slopes, x)
     if head == "mse":
-        loss = F.mse_loss(h, target)
-        g = aten.mse_loss_backward(_ONE, h, target, 1)
+        loss = _mse_mean(h, target, _MEAN)
+        g = _mse_backward(_ONE, h, target, _MEAN)
     elif head == "tanh_mse":
         squashed = torch.tanh(h)
         out = centre + half_range * squashed
-        loss = F.mse_loss(out, target)
-        g = aten.mse_loss_backward(_ONE, out, target, 1)
+        loss = _mse_mean(out, target, _MEAN)
+        g = _mse_backward(_ONE, out, target, _MEAN)
         g = aten.tanh_backward(g * half_range, squashed)
     elif head == "cross_entropy":
         labels = target.long()
@@ -146,10 +181,28 @@ def mlp_gradients(net: nn.Sequential, x: torch.Tensor, head: str, target: torch.
         g = aten._log_softmax_backward_data(g, logp, 1, logp.dtype)
     else:
         raise ValueError(f"unknown head {head!r}; expected mse, tanh_mse or cross_entropy")
-    grads: list[torch.Tensor] = []
-    for i in range(len(linear) - 1, -1, -1):
-        grads.append(g.sum(0))  # bias: the broadcast reduced, as autograd's sum_to does
-        grads.append(g.t().mm(inputs[i]))  # weight: addmm's mat2 (weight.t()) backward, transposed back
-        if i > 0:
-            g = aten.leaky_relu_backward(g.mm(linear[i].weight), pre[i - 1], slopes[i - 1], False)
-    return loss, grads[::-1]
+    return loss, _backward(weights, slopes, inputs, pre, g)
+
+
+@torch.no_grad()
+def train_mse(net: nn.Sequential, adam: AdamStep, inputs: torch.Tensor, targets: torch.Tensor,
+              batches: Iterable[torch.Tensor]) -> torch.Tensor:
+    """One Adam step of ``net`` on the mean squared error per batch of row indices into ``inputs`` and
+    ``targets``; returns the last loss (NaN for no batch).
+
+    Each step is exactly ``adam.apply(mlp_gradients(net, inputs[idx], "mse", targets[idx])[1])``, with
+    the layers and the optimiser's state looked up once for the whole loop. ``batches`` may be a
+    generator: it is drawn one batch per step, so whatever it draws from is consumed in step order.
+    """
+    linear, slopes = _layers(net)
+    weights, biases = [layer.weight for layer in linear], [layer.bias for layer in linear]
+    steps, avgs, squares = adam._state()
+    one_count = len({s.item() for s in steps}) == 1  # they stay equal: every step updates them all
+    loss = torch.tensor(float("nan"))
+    for idx in batches:
+        x, y = inputs[idx], targets[idx]
+        h, layer_inputs, pre = _forward(weights, biases, slopes, x)
+        loss = _mse_mean(h, y, _MEAN)
+        grads = _backward(weights, slopes, layer_inputs, pre, _mse_backward(_ONE, h, y, _MEAN))
+        adam._update(steps, avgs, squares, grads, one_count)
+    return loss
