@@ -4,8 +4,10 @@ Both executors take a picklable top-level function and a list of arguments, and 
 index and result as the job finishes; a job's exception is raised in the caller. Neither decides
 what the results mean: the caller (the simulation, the power analysis, the baselines) writes them.
 
-- `ProcessExecutor`: ``workers`` spawned processes on this machine. A worker exits as soon as the
-  process that started the pool is gone (even after kill -9), so no orphan goes on working.
+- `ProcessExecutor`: ``workers`` processes on this machine, forked where that is safe (Linux, and the
+  starting process runs no other thread: the workers begin with its imports instead of seconds of
+  their own), spawned otherwise. A worker exits as soon as the process that started the pool is gone
+  (even after kill -9), so no orphan goes on working.
 - `RayExecutor`: the tasks of a Ray cluster (``ray.init(address)``; ``"local"`` starts a private
   one on this machine). The driver ships the code its jobs run (the packages it names, by default
   ``tips`` and ``study``, as Ray ``py_modules``), so every node runs the same code; the third-party
@@ -19,6 +21,8 @@ from __future__ import annotations
 import importlib.util
 import os
 import socket
+import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -45,6 +49,10 @@ class Executor(Protocol):
         half second while jobs run (for progress)."""
         ...
 
+    def start(self) -> None:
+        """Be ready to run jobs (the process pool: start its workers); `run` does it when not done."""
+        ...
+
     def close(self) -> None: ...
 
 
@@ -57,24 +65,45 @@ def worker_start(parent: int) -> None:
     torch.set_num_threads(1)
 
 
+def start_method() -> str:
+    """How `ProcessExecutor` starts its workers here: "fork" on Linux when this process runs no other
+    thread, else "spawn". A fork copies only the calling thread, and a lock another thread held at
+    that moment would stay locked in the child; on other systems fork is unsafe or missing."""
+    return "fork" if sys.platform.startswith("linux") and threading.active_count() == 1 else "spawn"
+
+
 class ProcessExecutor:
-    """``workers`` spawned processes on this machine. ``remote``: let the callers treat the jobs as if
-    they ran elsewhere (what they do for Ray, here: the tests of that path run without Ray)."""
+    """``workers`` processes on this machine (``start``: "fork" or "spawn"; default `start_method` when
+    the pool starts). ``remote``: let the callers treat the jobs as if they ran elsewhere (what they do
+    for Ray, here: the tests of that path run without Ray)."""
 
     name = "process"
 
-    def __init__(self, workers: int, remote: bool = False) -> None:
+    def __init__(self, workers: int, remote: bool = False, start: str | None = None) -> None:
+        if start not in (None, "fork", "spawn"):
+            raise ValueError(f"start={start!r}: expected 'fork', 'spawn' or None")
         self.workers = max(1, int(workers))
         self.remote = remote
+        self._start = start
         self._pool: ProcessPoolExecutor | None = None
+
+    def start(self) -> None:
+        """Start the workers now rather than at the first `run`: before this process starts a thread
+        (a progress display), so that they can be forked."""
+        if self._pool is not None:
+            return
+        method = self._start or start_method()
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context(method),
+                                         initializer=worker_start, initargs=(os.getpid(),))
+        if method == "fork":
+            self._pool.submit(os.getpid).result()  # forks every worker now, while no other thread runs
 
     def run(self, fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
             on_wait: Callable[[], None] | None = None) -> Iterator[tuple[int, Any]]:
         if not jobs:
             return
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context("spawn"),
-                                             initializer=worker_start, initargs=(os.getpid(),))
+        self.start()
+        assert self._pool is not None
         pending = {self._pool.submit(fn, *args): i for i, args in enumerate(jobs)}
         try:
             while pending:
@@ -169,6 +198,9 @@ class RayExecutor:
             for ref in pending:
                 ray.cancel(ref, force=True)
 
+    def start(self) -> None:
+        """Nothing to start: the driver connected to the cluster when it was made."""
+
     def close(self) -> None:
         if self._started_here and self._ray.is_initialized():
             self._ray.shutdown()
@@ -190,12 +222,15 @@ def _check_reachable(address: str) -> None:
 
 def make_executor(kind: str, workers: int, address: str | None = None,
                   packages: Sequence[str] = ("tips", "study")) -> Executor:
-    """The executor named on the command line (``--executor process|ray [--address ADDR]``); ``packages``:
-    the project's packages its jobs import (sent to a Ray cluster)."""
+    """The executor named on the command line (``--executor process|ray [--address ADDR]``), started
+    (a command makes it before it shows progress, whose display runs a thread); ``packages``: the
+    project's packages its jobs import (sent to a Ray cluster)."""
     if kind == "process":
         if address is not None:
             raise UsageError("--address is for --executor ray; the process executor runs on this machine")
-        return ProcessExecutor(workers)
+        executor = ProcessExecutor(workers)
+        executor.start()
+        return executor
     if kind == "ray":
         return RayExecutor(address, packages)
     raise UsageError(f"--executor {kind!r}: expected one of {', '.join(EXECUTORS)}")

@@ -12,6 +12,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,7 +22,7 @@ import yaml
 from helpers import ROOT, assert_same_data, small_protocol, study
 
 from benchmarks.common import LOOPBACK, LocalRayHead, data_digests, free_port
-from study.executors import ProcessExecutor, ray_available
+from study.executors import ProcessExecutor, ray_available, start_method
 from study.simulation import simulate
 from study.store import Store, export_set, import_set
 
@@ -68,6 +69,28 @@ def test_a_participant_killed_half_way_is_finished_by_a_detached_job(tiny: tuple
     assert sessions("reacher") == ["interrupted", "completed"] and sessions("cartpole") == ["completed"]
     assert db.execute("SELECT COUNT(*) FROM episodes WHERE status = 'interrupted'").fetchone()[0] == 1
     assert db.execute("SELECT COUNT(*) FROM episodes WHERE status = 'running'").fetchone()[0] == 0
+
+
+def test_spawned_workers_store_what_the_clis_forked_workers_stored(tiny: tuple[Path, Path], tmp_path: Path) -> None:
+    """`study simulate` forks its workers on Linux (they start with the driver's imports); fresh spawned
+    interpreters must store the same data, or a worker depended on what the driver had done."""
+    protocol, reference = tiny
+    simulate(protocol, tmp_path / "spawned", [1, 2], executor=ProcessExecutor(2, start="spawn"))
+    assert_same_data(reference, tmp_path / "spawned")
+
+
+def test_workers_are_forked_only_while_no_other_thread_runs() -> None:
+    code = "from study.executors import start_method; print(start_method())"
+    fresh = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert fresh.stdout.strip() == ("fork" if sys.platform.startswith("linux") else "spawn"), fresh.stderr
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert start_method() == "spawn"
+    finally:
+        stop.set()
+        other.join()
 
 
 def test_export_then_import_into_a_fresh_store_copies_every_row_and_checkpoint_of_the_set(

@@ -117,7 +117,12 @@ def test_the_worker_guard_starts_before_any_heavy_import() -> None:
 
 
 def children(pid: int) -> set[int]:
-    """The pool's worker processes: Python children of ``pid`` (the spawn start uses a helper too)."""
+    """The pool's worker processes: children of ``pid`` that are spawned Python workers or forks of it
+    (same command line; the spawn start uses a helper too)."""
+    try:
+        parent_cmdline = (Path("/proc") / str(pid) / "cmdline").read_bytes()
+    except OSError:
+        return set()
     found = set()
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -126,7 +131,7 @@ def children(pid: int) -> set[int]:
                 cmdline = (entry / "cmdline").read_bytes()
             except OSError:
                 continue
-            if int(fields[1]) == pid and b"spawn_main" in cmdline:
+            if int(fields[1]) == pid and (b"spawn_main" in cmdline or cmdline == parent_cmdline):
                 found.add(int(entry.name))
     return found
 
