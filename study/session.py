@@ -342,7 +342,7 @@ class _ConditionEnded(Exception):
 def _serialise(state: dict[str, Any]) -> bytes:
     """A deep, detached copy of a state dict (as a checkpoint would store it)."""
     buffer = io.BytesIO()
-    torch.save(state, buffer)
+    torch.save(state, buffer, pickle_protocol=5)  # as `study.store` writes checkpoints
     return buffer.getvalue()
 
 

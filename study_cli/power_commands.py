@@ -1,4 +1,6 @@
-"""`study power`: the power of each of the report's tests for studies of N sets per task, by simulation."""
+"""`study power`: the power of each of the report's tests for studies of N sets per task, by simulation.
+
+The analysis (scipy, statsmodels) is imported when the command runs, not by every `study` command."""
 
 from __future__ import annotations
 
@@ -8,7 +10,6 @@ from pathlib import Path
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from analysis.power import plan_power, run_power
 from study.errors import UsageError
 from study.executors import make_executor
 from study.location import DEFAULT_PROTOCOL, default_protocol, locate_study
@@ -28,6 +29,8 @@ def parse_sizes(text: str) -> list[int]:
 
 
 def cmd_power(args: argparse.Namespace) -> int:
+    from analysis.power import plan_power, run_power
+
     protocol_path = args.protocol or default_protocol()
     protocol, data_dir = locate_study(protocol_path, None)
     plan = plan_power(protocol, parse_sizes(args.n), args.studies, args.alpha, args.fresh)
