@@ -98,6 +98,19 @@ def test_feedback_judges_the_observation_delay_steps_ago(delay: int) -> None:
     assert [int(h[0]) for h in hs] == [-new[max(t - delay, 0)] for t in range(5)]
 
 
+@pytest.mark.parametrize("press", [1, 3])
+def test_a_press_stays_down_its_shortest_duration_then_the_teacher_judges_again(press: int) -> None:
+    # the pole leans right (tip left wanted) for one step, then stands upright (nothing to say)
+    observations = [cart_obs(theta=0.3)] + [cart_obs(theta=0.0)] * 5 + [cart_obs(theta=-0.3)] + [cart_obs(0.0)] * 5
+    teacher = make_teacher("state", CARTPOLE, replace(EXACT, press_steps=press), 0)
+    keys = [None if h is None else int(h[0]) for h in feed(teacher, observations)]
+    assert keys == ([-1] * press + [None] * (6 - press)) + ([1] * press + [None] * (6 - press))
+    assert teacher.counters.wanted == 2 and teacher.counters.held == 2 * (press - 1)
+    # the same holds a teleoperation key past the moment it was needed
+    teleop = make_teacher("state_teleop", CARTPOLE, replace(EXACT, press_steps=press), 0)
+    assert [None if h is None else int(h[0]) for h in feed(teleop, observations)] == keys
+
+
 def test_no_feedback_inside_the_dead_band() -> None:
     teacher = make_teacher("state", CARTPOLE, replace(EXACT, dead_band=0.05), 0)
     tip_offset = lambda th: math.sin(th)  # noqa: E731 - x = 0, still: the tip error is -sin(theta)

@@ -60,7 +60,7 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 2  # 2: joint perception and teaching studies on whole runs
+OBJECTIVE_VERSION = 3  # 2: joint perception and teaching studies on whole runs; 3: a press's duration
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 

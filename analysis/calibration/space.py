@@ -44,6 +44,7 @@ PERCEPTION: tuple[Param, ...] = (
     Param("feedback_probability", "float", 0.2, 1.0),
     Param("error_probability", "float", 0.0, 0.4),
     Param("decision_interval", "int", 1, 10),
+    Param("press_steps", "int", 1, 10),  # steps: up to 0.2 s at 50 Hz
 )
 PERCEPTION_VARIED = ("reaction_delay", "dead_band_scale", "feedback_probability")
 
@@ -65,7 +66,8 @@ SPREAD = Param("spread", "float", 0.0, 0.9)
 
 # Where every trial of a fresh study starts (the first trial is enqueued): near today's teacher.
 PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_probability": 0.8,
-                    "error_probability": 0.05, "decision_interval": 1, "spread": 0.3}
+                    "error_probability": 0.05, "decision_interval": 1, "press_steps": 1,
+                    "spread": 0.3}
 TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10, "patience": 5,
                   "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3}
 

@@ -12,7 +12,9 @@ A subclass only says what a person would want to correct in one (delayed) observ
 3. error: each nonzero sign of a given correction is flipped with ``error_probability``.
 
 With ``decision_interval`` k > 1 the teacher judges only every k-th step of an episode and holds
-what it decided (a key, or none) for the k - 1 steps after it: people correct intermittently.
+what it decided (a key, or none) for the k - 1 steps after it: people correct intermittently. With
+``press_steps`` m > 1 a key, once pressed, stays down for the m - 1 steps after it (a press has a
+shortest duration), whatever the rule would say meanwhile.
 """
 
 from __future__ import annotations
@@ -84,6 +86,7 @@ class BaseTeacher(ABC):
         self.satisfied_streak = 0
         self._step = 0
         self._decision: Feedback = NO_FEEDBACK
+        self._press_left = 0  # steps the key pressed last stays down
 
     @abstractmethod
     def wanted(self, obs: np.ndarray, last_action: int | np.ndarray | None) -> np.ndarray | None:
@@ -105,6 +108,7 @@ class BaseTeacher(ABC):
         self._seen.clear()
         self._step = 0
         self._decision = NO_FEEDBACK
+        self._press_left = 0
 
     def feedback(self, obs: np.ndarray, last_action: int | np.ndarray | None) -> Feedback:
         """The feedback for this step, judged on the observation `reaction_delay` steps ago (or the
@@ -112,10 +116,13 @@ class BaseTeacher(ABC):
         self._seen.append(np.array(obs, dtype=np.float64))
         self.counters.steps += 1
         step, self._step = self._step, self._step + 1
-        if step % self.params.decision_interval:
+        if self._press_left > 0 or step % self.params.decision_interval:
+            self._press_left = max(0, self._press_left - 1)
             self.counters.held += 1
             return self._decision
         self._decision = self._decide(last_action)
+        if self._decision.given:
+            self._press_left = self.params.press_steps - 1
         return self._decision
 
     def _decide(self, last_action: int | np.ndarray | None) -> Feedback:

@@ -100,6 +100,11 @@ class TeacherParams:
     decision_interval: int = Field(1, ge=1, le=100)
     """Steps a judgement lasts: the teacher judges anew every this many steps and holds its key (or
     its silence) in between (intermittent control; 1: judges every step)."""
+    press_steps: int = Field(1, ge=1, le=100)
+    """Steps a key stays down once pressed (a person's shortest press: at 50 Hz a quick tap is several
+    steps): the key decided is held, and counted as feedback, this many steps before the teacher
+    judges again. The same in teleoperation (a key held past the moment it was needed: overshoot)
+    and in corrections (each correction lasts this long); 1: a press lasts the step it was decided."""
     joint_share: float = Field(0.5, ge=0, le=1)
     """Perceived Reacher keys: a joint's key is pressed when its share of the wanted fingertip motion is
     at least this fraction of the largest joint's."""
