@@ -14,21 +14,21 @@ calibration:
     teleop_episodes: 3
     horizon: null
     workers: 2
-  seconds: 1914.1
+  seconds: 1505.8
   storage: calibrated-2020.optuna.db
   loss:
-    cartpole/perception/state: 0.0846
-    cartpole/perception/action: 0.1224
-    reacher/perception/state: 0.0184
-    reacher/perception/action: 0.0451
-    lunarlander/perception/state: 0.3711
-    lunarlander/perception/action: 0.0083
-    cartpole/teaching/tips: 4.0944
-    cartpole/teaching/dcoach: 16.1871
-    reacher/teaching/tips: 2.2567
-    reacher/teaching/dcoach: 4.8933
-    lunarlander/teaching/tips: 26.7346
-    lunarlander/teaching/dcoach: 133.896
+    cartpole/perception/state: 0.015
+    cartpole/perception/action: 0.0351
+    reacher/perception/state: 0.0164
+    reacher/perception/action: 0.0517
+    lunarlander/perception/state: 0.1008
+    lunarlander/perception/action: 0.0094
+    cartpole/teaching/tips: 3.8684
+    cartpole/teaching/dcoach: 10.4537
+    reacher/teaching/tips: 2.5701
+    reacher/teaching/dcoach: 12.22
+    lunarlander/teaching/tips: 23.0842
+    lunarlander/teaching/dcoach: 19.2719
   trials:
     cartpole/perception/state: 48
     cartpole/perception/action: 48
@@ -52,127 +52,133 @@ tasks:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 10
-        dead_band_scale: 1.6307
-        feedback_probability: 0.9301
+        reaction_delay: 5
+        dead_band_scale: 2.0333
+        feedback_probability: 0.792
         error_probability: 0.082
         decision_interval: 1
-        engagement: 0.6791
-        fatigue: 0.0286
-        thinning: 0.5501
-        min_episodes: 4
-        patience: 15
-        satisfied_return: 0.9055
-        satisfied_episodes: 5
+        press_steps: 3
+        engagement: 0.5762
+        fatigue: 0.0341
+        thinning: 0.6917
+        min_episodes: 35
+        patience: 3
+        satisfied_return: 0.9213
+        satisfied_episodes: 3
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 8
-        - 10
+        - 3
+        - 7
         dead_band_scale:
-        - 1.2971
-        - 1.9643
+        - 1.4205
+        - 2.6462
         feedback_probability:
-        - 0.7398
+        - 0.5533
         - 1.0
         engagement:
-        - 0.5402
-        - 0.8181
+        - 0.4025
+        - 0.7498
         min_episodes:
-        - 3
-        - 5
+        - 24
+        - 46
         patience:
-        - 12
-        - 18
+        - 2
+        - 4
         teleop_episodes:
         - 1
         - 44
     action:
       teacher:
         action_model: perceived
-        reaction_delay: 8
-        dead_band_scale: 3.2363
-        feedback_probability: 0.6022
-        error_probability: 0.2372
-        decision_interval: 4
-        engagement: 0.7369
-        fatigue: 0.0139
-        thinning: 0.793
-        min_episodes: 10
-        patience: 2
-        satisfied_return: 1.0158
-        satisfied_episodes: 2
+        reaction_delay: 2
+        dead_band_scale: 2.0886
+        feedback_probability: 0.678
+        error_probability: 0.0883
+        decision_interval: 2
+        press_steps: 7
+        engagement: 0.7328
+        fatigue: 0.0089
+        thinning: 0.5333
+        min_episodes: 11
+        patience: 5
+        satisfied_return: 0.8032
+        satisfied_episodes: 4
         teleop_episodes: 18
       variation:
         reaction_delay:
+        - 1
         - 3
-        - 10
         dead_band_scale:
-        - 1.3733
-        - 5.0994
+        - 0.7159
+        - 3.4614
         feedback_probability:
-        - 0.2555
-        - 0.9488
+        - 0.2324
+        - 1.0
         engagement:
-        - 0.3127
+        - 0.2511
         - 1.0
         min_episodes:
         - 4
-        - 16
+        - 18
         patience:
-        - 1
-        - 3
+        - 2
+        - 8
         teleop_episodes:
         - 10
         - 25
     tlx:
       base:
-        mental: 0.3619
-        physical: 0.0332
-        temporal: 0.3557
+        mental: 0.1799
+        physical: 0.1299
+        temporal: 0.1736
         performance: 0.0
-        effort: 0.0707
+        effort: 0.1674
         frustration: 0.1757
-      feedback_weight: 0.2781
+      feedback_weight: 0.5434
       performance_weight: 0.4383
-      duration_weight: 0.9383
+      duration_weight: 0.0
       error_weight: 0.0
       time_weight: 0.0
       participant_sd: 0.1009
-      noise_sd: 0.1655
+      noise_sd: 0.141
   reacher:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 1
-        dead_band_scale: 2.8851
-        feedback_probability: 0.4828
-        error_probability: 0.143
-        decision_interval: 7
-        engagement: 0.2351
-        fatigue: 0.1339
-        thinning: 0.7664
-        min_episodes: 47
-        patience: 41
-        satisfied_return: 0.8533
-        satisfied_episodes: 1
+        reaction_delay: 10
+        dead_band_scale: 0.7873
+        feedback_probability: 0.8932
+        error_probability: 0.1419
+        decision_interval: 10
+        press_steps: 9
+        engagement: 0.0715
+        fatigue: 0.0292
+        thinning: 0.2188
+        min_episodes: 42
+        patience: 36
+        satisfied_return: 0.559
+        satisfied_episodes: 2
         teleop_episodes: 6
       variation:
+        reaction_delay:
+        - 7
+        - 10
         dead_band_scale:
-        - 2.7341
-        - 3.036
+        - 0.5809
+        - 0.9937
         feedback_probability:
-        - 0.4575
-        - 0.508
+        - 0.659
+        - 1.0
         engagement:
-        - 0.2228
-        - 0.2474
+        - 0.0527
+        - 0.0902
         min_episodes:
-        - 45
-        - 49
+        - 31
+        - 50
         patience:
-        - 39
-        - 43
+        - 27
+        - 45
         teleop_episodes:
         - 3
         - 8
@@ -180,138 +186,141 @@ tasks:
       teacher:
         action_model: perceived
         reaction_delay: 0
-        dead_band_scale: 0.8643
-        feedback_probability: 0.7095
-        error_probability: 0.1325
+        dead_band_scale: 5.3824
+        feedback_probability: 0.5787
+        error_probability: 0.1284
         decision_interval: 3
-        engagement: 0.5244
-        fatigue: 0.1347
-        thinning: 0.584
-        min_episodes: 18
-        patience: 44
-        satisfied_return: 0.9841
+        press_steps: 2
+        engagement: 0.4862
+        fatigue: 0.1806
+        thinning: 0.9114
+        min_episodes: 44
+        patience: 50
+        satisfied_return: 0.92
         satisfied_episodes: 4
         teleop_episodes: 7
       variation:
         dead_band_scale:
-        - 0.6418
-        - 1.0869
+        - 3.8358
+        - 6.9289
         feedback_probability:
-        - 0.5268
-        - 0.8922
+        - 0.4124
+        - 0.745
         engagement:
-        - 0.3894
-        - 0.6594
+        - 0.3465
+        - 0.6259
         min_episodes:
-        - 13
-        - 23
+        - 31
+        - 50
         patience:
-        - 33
+        - 36
         - 50
         teleop_episodes:
         - 5
         - 8
     tlx:
       base:
-        mental: 0.6171
-        physical: 0.6296
-        temporal: 0.5859
+        mental: 0.5358
+        physical: 0.4804
+        temporal: 0.4367
         performance: 0.0
-        effort: 0.6296
+        effort: 0.4804
         frustration: 0.2087
-      feedback_weight: 0.0535
+      feedback_weight: 0.3185
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.0
+      time_weight: 0.0591
       participant_sd: 0.0951
-      noise_sd: 0.1764
+      noise_sd: 0.1649
   lunarlander:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 10
-        dead_band_scale: 5.6917
-        feedback_probability: 0.9424
-        error_probability: 0.2619
-        decision_interval: 9
-        engagement: 0.4056
-        fatigue: 0.0027
-        thinning: 0.9755
-        min_episodes: 40
-        patience: 43
-        satisfied_return: 1.006
+        reaction_delay: 2
+        dead_band_scale: 0.3866
+        feedback_probability: 0.6852
+        error_probability: 0.2629
+        decision_interval: 3
+        press_steps: 7
+        engagement: 0.7781
+        fatigue: 0.0607
+        thinning: 0.1972
+        min_episodes: 28
+        patience: 25
+        satisfied_return: 0.8809
         satisfied_episodes: 1
         teleop_episodes: 19
       variation:
-        reaction_delay:
-        - 8
-        - 10
         dead_band_scale:
-        - 4.8158
-        - 6.5676
+        - 0.3568
+        - 0.4163
         feedback_probability:
-        - 0.7973
-        - 1.0
+        - 0.6324
+        - 0.738
         engagement:
-        - 0.3432
-        - 0.468
+        - 0.7182
+        - 0.8381
         min_episodes:
-        - 34
-        - 46
+        - 26
+        - 30
         patience:
-        - 36
-        - 50
+        - 23
+        - 27
         teleop_episodes:
         - 17
         - 21
     action:
       teacher:
         action_model: perceived
-        reaction_delay: 2
-        dead_band_scale: 3.7076
-        feedback_probability: 0.5686
-        error_probability: 0.3274
-        decision_interval: 2
-        engagement: 0.6908
-        fatigue: 0.049
-        thinning: 0.7033
-        min_episodes: 48
-        patience: 48
-        satisfied_return: 0.9072
+        reaction_delay: 10
+        dead_band_scale: 1.9894
+        feedback_probability: 0.54
+        error_probability: 0.3696
+        decision_interval: 5
+        press_steps: 7
+        engagement: 0.7028
+        fatigue: 0.0126
+        thinning: 0.0386
+        min_episodes: 39
+        patience: 44
+        satisfied_return: 0.5167
         satisfied_episodes: 5
         teleop_episodes: 18
       variation:
+        reaction_delay:
+        - 7
+        - 10
         dead_band_scale:
-        - 3.4454
-        - 3.9699
+        - 1.3387
+        - 2.6401
         feedback_probability:
-        - 0.5284
-        - 0.6088
+        - 0.3634
+        - 0.7166
         engagement:
-        - 0.6419
-        - 0.7396
+        - 0.4729
+        - 0.9326
         min_episodes:
-        - 45
+        - 26
         - 50
         patience:
-        - 45
+        - 30
         - 50
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.5665
-        physical: 0.6845
-        temporal: 0.5595
-        performance: 0.0639
-        effort: 0.6845
-        frustration: 0.4889
-      feedback_weight: 0.1898
+        mental: 0.5515
+        physical: 0.6564
+        temporal: 0.5314
+        performance: 0.0634
+        effort: 0.6564
+        frustration: 0.4884
+      feedback_weight: 0.2005
       performance_weight: 0.1257
       duration_weight: 0.0
-      error_weight: 0.1305
-      time_weight: 0.0
+      error_weight: 0.1311
+      time_weight: 0.031
       participant_sd: 0.109
-      noise_sd: 0.1221
+      noise_sd: 0.1231
