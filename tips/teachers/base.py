@@ -49,7 +49,7 @@ class TeacherCounters:
     wanted: int = 0  # steps where the rule had a correction
     due: int = 0  # wanted steps that survived thinning (all of them for teleoperation)
     given: int = 0  # due steps without a lapse
-    held: int = 0  # steps that repeated the last decision (decision_interval > 1)
+    held: int = 0  # steps that repeated the last decision (decision_interval > 1, or a press still down)
     signs: int = 0  # nonzero signs in given feedback, each a chance to flip
     flipped: int = 0  # signs given in the wrong direction
     hold: int = 0  # given "hold still" feedback (all signs zero)
