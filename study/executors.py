@@ -73,18 +73,18 @@ def start_method() -> str:
 
 
 class ProcessExecutor:
-    """``workers`` processes on this machine (``start``: "fork" or "spawn"; default `start_method` when
+    """``workers`` processes on this machine (``method``: "fork" or "spawn"; default `start_method` when
     the pool starts). ``remote``: let the callers treat the jobs as if they ran elsewhere (what they do
     for Ray, here: the tests of that path run without Ray)."""
 
     name = "process"
 
-    def __init__(self, workers: int, remote: bool = False, start: str | None = None) -> None:
-        if start not in (None, "fork", "spawn"):
-            raise ValueError(f"start={start!r}: expected 'fork', 'spawn' or None")
+    def __init__(self, workers: int, remote: bool = False, method: str | None = None) -> None:
+        if method not in (None, "fork", "spawn"):
+            raise ValueError(f"method={method!r}: expected 'fork', 'spawn' or None")
         self.workers = max(1, int(workers))
         self.remote = remote
-        self._start = start
+        self._method = method
         self._pool: ProcessPoolExecutor | None = None
 
     def start(self) -> None:
@@ -92,7 +92,7 @@ class ProcessExecutor:
         (a progress display), so that they can be forked."""
         if self._pool is not None:
             return
-        method = self._start or start_method()
+        method = self._method or start_method()
         self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context(method),
                                          initializer=worker_start, initargs=(os.getpid(),))
         if method == "fork":

@@ -38,7 +38,7 @@ import tips
 from study import design, faults
 from study.participants import ConditionInfo, EpisodeSummary, Participant, QuestionnaireSpec, StepView
 from study.protocol import Condition, Protocol, protocol_diff
-from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader
+from study.store import CHECKPOINT_PICKLE, PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader
 from study.tlx import validate_answers
 from tips.agents import make_agent
 from tips.dynamics import explore_once
@@ -342,7 +342,7 @@ class _ConditionEnded(Exception):
 def _serialise(state: dict[str, Any]) -> bytes:
     """A deep, detached copy of a state dict (as a checkpoint would store it)."""
     buffer = io.BytesIO()
-    torch.save(state, buffer, pickle_protocol=5)  # as `study.store` writes checkpoints
+    torch.save(state, buffer, pickle_protocol=CHECKPOINT_PICKLE)
     return buffer.getvalue()
 
 

@@ -208,12 +208,15 @@ class ParticipantLock:
         os.close(self._fd)
 
 
+# pickle protocol 5 writes the arrays of a checkpoint (E, D) as raw bytes: a third the time of torch's default 2
+CHECKPOINT_PICKLE = 5
+
+
 def _write_atomic(path: Path, state: dict[str, Any]) -> Path:
     """torch.save ``state`` to ``path`` through a synced temporary file and a rename; a failed write
     leaves no temporary file and is one StoreError saying how to go on."""
     buffer = io.BytesIO()
-    # protocol 5 pickles the arrays of a checkpoint (E, D) as raw bytes: a third the time of torch's default 2
-    torch.save(state, buffer, pickle_protocol=5)
+    torch.save(state, buffer, pickle_protocol=CHECKPOINT_PICKLE)
     _write_bytes_atomic(path, buffer.getvalue(), ": it resumes from the last finished episode")
     return path
 

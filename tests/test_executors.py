@@ -75,7 +75,7 @@ def test_spawned_workers_store_what_the_clis_forked_workers_stored(tiny: tuple[P
     """`study simulate` forks its workers on Linux (they start with the driver's imports); fresh spawned
     interpreters must store the same data, or a worker depended on what the driver had done."""
     protocol, reference = tiny
-    simulate(protocol, tmp_path / "spawned", [1, 2], executor=ProcessExecutor(2, start="spawn"))
+    simulate(protocol, tmp_path / "spawned", [1, 2], executor=ProcessExecutor(2, method="spawn"))
     assert_same_data(reference, tmp_path / "spawned")
 
 

@@ -20,7 +20,7 @@ stored data do not depend on which of the two ran.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -75,6 +75,14 @@ class AdamStep:
     def apply(self, grads: Sequence[torch.Tensor]) -> None:
         """Adam's update with ``grads`` (one per parameter, in the optimiser's order)."""
         self._update(*self._state(), list(grads), one_count=False)
+
+    def stepper(self) -> Callable[[list[torch.Tensor]], None]:
+        """`apply` with the optimiser's state looked up once: for a loop of steps in which nothing else
+        touches the optimiser (loading a state dict replaces the tensors it holds). Call it without
+        autograd recording (``torch.no_grad``)."""
+        steps, avgs, squares = self._state()
+        one_count = len({s.item() for s in steps}) == 1  # they stay equal: every step updates them all
+        return lambda grads: self._update(steps, avgs, squares, grads, one_count)
 
     def _update(self, steps: list[torch.Tensor], avgs: list[torch.Tensor], squares: list[torch.Tensor],
                 grads: list[torch.Tensor], one_count: bool) -> None:
@@ -196,13 +204,11 @@ def train_mse(net: nn.Sequential, adam: AdamStep, inputs: torch.Tensor, targets:
     """
     linear, slopes = _layers(net)
     weights, biases = [layer.weight for layer in linear], [layer.bias for layer in linear]
-    steps, avgs, squares = adam._state()
-    one_count = len({s.item() for s in steps}) == 1  # they stay equal: every step updates them all
+    step = adam.stepper()
     loss = torch.tensor(float("nan"))
     for idx in batches:
         x, y = inputs[idx], targets[idx]
         h, layer_inputs, pre = _forward(weights, biases, slopes, x)
         loss = _mse_mean(h, y, _MEAN)
-        grads = _backward(weights, slopes, layer_inputs, pre, _mse_backward(_ONE, h, y, _MEAN))
-        adam._update(steps, avgs, squares, grads, one_count)
+        step(_backward(weights, slopes, layer_inputs, pre, _mse_backward(_ONE, h, y, _MEAN)))
     return loss
