@@ -3,13 +3,21 @@
 1. ``study simulate`` (the real CLI) of the whole protocol into a fresh data directory, once per
    executor (default: the process pool and Ray, on a real Ray head started here on loopback with as
    many CPUs as workers) and worker count (default 1 and 2);
-2. the same work without runner or store, in one process: for every set and condition the same
-   agent, simulated teacher, environment seeds and number of episodes (read from the first run),
-   with the policy evaluations, but no SQLite, no checkpoints, no progress; the bare returns are
-   checked against the stored ones, so both did exactly the same work;
-3. ratio runner / bare with one worker on the process pool (bar: at most 1.05), and database size
-   per set; bar: the whole study in at most 150 s on 2 workers of the process pool;
-4. every run's stored data (every table without clock columns) equal to the first one's.
+2. side by side, set after set: each set run by the runner (the function a pool worker runs, in
+   this process, on one study store) and the same work without runner or store (for every
+   condition the same agent, simulated teacher, environment seeds and number of episodes, read
+   from the first run, with the policy evaluations, but no SQLite, no checkpoints, no progress),
+   one right after the other, the runner first on every other set; the bare returns are checked
+   against the stored ones, so both did exactly the same work. Measured next to each other, the
+   two see the same machine: a slower or faster stretch of it (on these shared machines the same
+   work varies by 5-10 % over minutes) falls on both;
+3. ratio runner / bare (bar: at most 1.05): the runner's sets plus what ``study simulate`` costs
+   around them (its wall time with one worker less the time its sets took, from the store's
+   attempt times: start-up, checks, pool, finish), over the bare sets; also each whole CLI run
+   over the bare sets, measured minutes apart (not a bar). Database size per set; bar: the whole
+   study in at most 150 s on 2 workers of the process pool;
+4. every run's stored data (every table without clock columns) equal to the first one's, the
+   side-by-side store's too.
 
     python -m benchmarks.runner [--protocol protocols/tips-corl2020.yaml] [--workers 1,2]
                                 [--executors process,ray] [--runs process:1,process:2,ray:2]
@@ -30,14 +38,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from benchmarks import common
 from study import design
 from study.participants import EpisodeSummary, StepView
 from study.protocol import load_protocol
 from study.session import condition_info
-from study.simulation import simulated_participant
-from study.store import PRACTICE
+from study.simulation import simulate_in_worker, simulated_participant
+from study.store import PRACTICE, Store
 from study.tables import load_tables
 from tips.agents import make_agent
 from tips.dynamics import explore_once
@@ -131,25 +140,51 @@ def main() -> int:
     for r in tables["episodes"].sort_values(["participant", "task", "condition", "episode"]).to_dict("records"):
         stored.setdefault((r["participant"], r["task"]), {}).setdefault(r["condition"], []).append(r["return"])
     n_steps_db = len(tables["steps"])
+    side = base / "side-by-side"
+    Store(side).close()  # as `study simulate` makes the store before its jobs
+    per_set, steps, mismatches = [], 0, []
+    for i, (pid, task) in enumerate(protocol.sets()):
+        stored.setdefault((pid, task), {}).setdefault(PRACTICE, [])
+        order = ("runner", "bare") if i % 2 == 0 else ("bare", "runner")
+        took = {}
+        for what in order:
+            t0 = time.perf_counter()
+            if what == "runner":
+                simulate_in_worker(str(args.protocol), str(side), pid, task, None, False)
+            else:
+                s, m = bare_participant(protocol, pid, stored[(pid, task)], task)
+                steps, mismatches = steps + s, mismatches + m
+            took[what] = time.perf_counter() - t0
+        per_set.append((task, took["runner"], took["bare"]))
+    runner_sets = sum(r for _, r, _ in per_set)
+    bare = sum(b for _, _, b in per_set)
     reference = common.data_digests(first)
     same = {k: common.data_digests(base / f"{k[0]}-workers-{k[1]}") == reference for k in timings}
-    t0 = time.perf_counter()
-    steps, mismatches = 0, []
-    for pid, task in protocol.sets():
-        stored.setdefault((pid, task), {}).setdefault(PRACTICE, [])
-        s, m = bare_participant(protocol, pid, stored[(pid, task)], task)
-        steps += s
-        mismatches += m
-    bare = time.perf_counter() - t0
+    same_side = common.data_digests(side) == reference
     size = (first / "study.db").stat().st_size
     checkpoints = sum(p.stat().st_size for p in (first / "checkpoints").rglob("*") if p.is_file())
     n = len(protocol.sets())
     label = f"{first_key[0]}, {first_key[1]} worker{'s' if first_key[1] > 1 else ''}"
     rows = [[f"study simulate, {e}, {w} worker{'s' if w > 1 else ''}", f"{t:.1f}", f"{t / bare:.3f}",
              "yes" if same[(e, w)] else "NO"] for (e, w), t in timings.items()]
-    rows.append(["bare agent + teacher + env steps, 1 process", f"{bare:.1f}", "1.000", ""])
+    rows.append(["bare agent + teacher + env steps, 1 process (side by side)", f"{bare:.1f}", "1.000", ""])
     print()
     print(common.table(["run", "wall s", "ratio to bare", f"data equal to {label}"], rows))
+    around = None
+    if ("process", 1) in timings:
+        spans = set_seconds(base / "process-workers-1")
+        around = timings[("process", 1)] - spans
+        print(f"\nstudy simulate, process, 1 worker: its {n} sets took {spans:.1f} s of its "
+              f"{timings[('process', 1)]:.1f} s (start-up, checks, pool and finish: {around:.1f} s)")
+    by_task = pd.DataFrame(per_set, columns=["task", "runner", "bare"]).groupby("task", sort=False).sum()
+    side_rows = [[task, f"{r.runner:.1f}", f"{r.bare:.1f}", f"{r.runner / r.bare:.3f}"]
+                 for task, r in by_task.iterrows()]
+    side_rows.append(["all sets", f"{runner_sets:.1f}", f"{bare:.1f}", f"{runner_sets / bare:.3f}"])
+    if around is not None:
+        side_rows.append(["all sets + study simulate around them", f"{runner_sets + around:.1f}", f"{bare:.1f}",
+                          f"{(runner_sets + around) / bare:.3f}"])
+    print("\nside by side, set after set (runner: the pool job in this process, on one store):")
+    print(common.table(["sets", "runner s", "bare s", "runner / bare"], side_rows))
     print(f"\n{n} sets, {steps} steps ({n_steps_db} stored), "
           f"database {size / 1e6:.1f} MB ({size / n / 1e6:.2f} MB per set), "
           f"checkpoints kept {checkpoints / 1e6:.1f} MB")
@@ -157,9 +192,11 @@ def main() -> int:
                        f"{', '.join(mismatches) or 'none'})", not mismatches)]
     bars += [common.Bar(f"{e} with {w} workers stores the same data as {label}", same[(e, w)])
              for e, w in timings if (e, w) != first_key]
-    if ("process", 1) in timings:
-        ratio = timings[("process", 1)] / bare
-        bars.append(common.Bar(f"process pool, 1 worker / bare = {ratio:.3f} <= {GOAL}", ratio <= GOAL))
+    bars.append(common.Bar(f"the side-by-side runner stores the same data as {label}", same_side))
+    ratio = (runner_sets + around) / bare if around is not None else None
+    if ratio is not None:
+        bars.append(common.Bar(f"runner (its sets + study simulate around them) / bare = {ratio:.3f} <= {GOAL}",
+                               ratio <= GOAL))
     if ("process", 2) in timings:
         wall = timings[("process", 2)]
         bars.append(common.Bar(f"whole study on 2 workers (process pool) {wall:.0f} s <= {WALL_GOAL_S:.0f} s",
@@ -168,13 +205,25 @@ def main() -> int:
     code = common.exit_code(bars)
     common.write_json(args.out, {"protocol": str(args.protocol), "sets": n, "steps": steps,
                                  "simulate_seconds": {f"{e}-{w}": t for (e, w), t in timings.items()},
-                                 "bare_seconds": bare,
-                                 "ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
+                                 "bare_seconds": bare, "runner_set_seconds": runner_sets,
+                                 "simulate_around_sets_seconds": around,
+                                 "per_set": [{"task": t, "runner": r, "bare": b} for t, r, b in per_set],
+                                 "ratio": ratio,
+                                 "whole_run_ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
                                  "db_bytes": size, "db_bytes_per_set": size / n,
                                  "checkpoint_bytes": checkpoints, "mismatches": mismatches,
                                  "same_data": {f"{e}-{w}": v for (e, w), v in same.items()},
+                                 "same_data_side_by_side": same_side,
                                  "bars": [{"text": b.text, "met": b.met} for b in bars]})
     return code
+
+
+def set_seconds(data_dir: Path) -> float:
+    """The seconds the sets of a run took, summed: each attempt from its start to its end."""
+    attempts = load_tables(data_dir)["attempts"]
+    started = pd.to_datetime(attempts["started"], utc=True, format="ISO8601")
+    ended = pd.to_datetime(attempts["ended"], utc=True, format="ISO8601")
+    return float((ended - started).dt.total_seconds().sum())
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ def _finish(protocol: Protocol, store: Store, participant: int, task: str, max_e
                     simulated=True, task=task, max_episodes=max_episodes, allow_protocol_change=allow_change)
 
 
-def _simulate_in_worker(protocol_path: str, data_dir: str, participant: int, task: str, max_episodes: int | None,
+def simulate_in_worker(protocol_path: str, data_dir: str, participant: int, task: str, max_episodes: int | None,
                         allow_change: bool) -> float:
     """Process-pool job: one set on the study's own store; returns the seconds it took."""
     started = time.perf_counter()
@@ -202,7 +202,7 @@ def simulate(protocol_path: str | Path, data_dir: str | Path, participants: list
             results = _run_remote(executor, protocol, data_dir, todo, max_episodes, allow_protocol_change, report)
         else:
             jobs = [(str(protocol_path), str(data_dir), p, t, max_episodes, allow_protocol_change) for p, t in todo]
-            results = ((todo[i], seconds) for i, seconds in executor.run(_simulate_in_worker, jobs, on_wait=report))
+            results = ((todo[i], seconds) for i, seconds in executor.run(simulate_in_worker, jobs, on_wait=report))
         for key, seconds in results:
             clock.finished(key, seconds)
             done += 1

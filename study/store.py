@@ -295,6 +295,11 @@ class Store:
             raise StoreError(f"{self.path} is not a readable study database: {exc}") from None
         self._pending_steps: list[tuple] = []
         self._last_flush = time.perf_counter()
+        # checkpoint folders by set attempt, those cleaned of stale files by this process, and per
+        # (folder, condition) the first episode whose files may still exist (pruned below it)
+        self._checkpoint_dirs: dict[tuple[int, str, int], Path] = {}
+        self._cleaned: set[Path] = set()
+        self._pruned: dict[tuple[Path, str], int] = {}
 
     def _upgrade(self, version: int) -> None:
         """Migrate an older file in place: one transaction, foreign keys checked before it commits."""
@@ -577,10 +582,16 @@ class Store:
     # ------------------------------------------------------------------ checkpoints
 
     def checkpoint_dir(self, participant: int, task: str, attempt: int) -> Path:
+        known = self._checkpoint_dirs.get((participant, task, attempt))
+        if known is not None:
+            return known
         row = self.db.execute("SELECT checkpoints FROM attempts WHERE participant = ? AND task = ? AND attempt = ?",
                               (participant, task, attempt)).fetchone()
-        relative = row[0] if row is not None else f"checkpoints/p{participant:03d}/{task}/a{attempt}"
-        return self.data_dir / relative
+        if row is None:
+            return self.data_dir / f"checkpoints/p{participant:03d}/{task}/a{attempt}"
+        # an attempt's folder is fixed when its row is made (opening an older store renames it first)
+        self._checkpoint_dirs[(participant, task, attempt)] = self.data_dir / row[0]
+        return self.data_dir / row[0]
 
     def checkpoint_path(self, participant: int, task: str, attempt: int, condition: str, episode: int) -> Path:
         return self.checkpoint_dir(participant, task, attempt) / f"{condition}.ep{episode:03d}.pt"
@@ -588,16 +599,19 @@ class Store:
     def save_checkpoint(self, participant: int, task: str, attempt: int, condition: str, episode: int,
                         state: dict[str, Any]) -> Path:
         """Write the state after ``episode`` atomically: a reader sees the old file or the new one."""
-        self.remove_stale_checkpoints(participant, task, attempt)
+        if self.checkpoint_dir(participant, task, attempt) not in self._cleaned:
+            self.remove_stale_checkpoints(participant, task, attempt)
         return _write_atomic(self.checkpoint_path(participant, task, attempt, condition, episode), state)
 
     def remove_stale_checkpoints(self, participant: int, task: str, attempt: int) -> None:
         """Remove half-written checkpoints (``*.tmp<pid>``) of a run that died while writing one.
 
         Only the process that holds the set's lock writes its checkpoints, so any such file in its
-        directory is left over.
+        directory is left over (and once this process has removed them, none is left until it dies).
         """
-        for stale in self.checkpoint_dir(participant, task, attempt).glob("*.tmp*"):
+        folder = self.checkpoint_dir(participant, task, attempt)
+        self._cleaned.add(folder)
+        for stale in folder.glob("*.tmp*"):
             stale.unlink(missing_ok=True)
 
     def load_checkpoint(self, participant: int, task: str, attempt: int, condition: str,
@@ -626,10 +640,23 @@ class Store:
 
     def prune_checkpoints(self, participant: int, task: str, attempt: int, condition: str,
                           keep_episode: int) -> None:
-        """Remove this condition's checkpoints and decisions older than ``keep_episode`` (derived state)."""
-        for path in self.checkpoint_dir(participant, task, attempt).glob(f"{condition}.ep*.pt"):
-            if int(path.name.rsplit(".ep", 1)[1][:3]) < keep_episode:
-                path.unlink()
+        """Remove this condition's checkpoints and decisions older than ``keep_episode`` (derived state).
+
+        The first prune of a condition in this process looks at every file of the condition (a run
+        that died may have left older ones); later ones remove the files of the episodes in between.
+        """
+        folder = self.checkpoint_dir(participant, task, attempt)
+        since = self._pruned.get((folder, condition))
+        if since is None:
+            paths = [path for path in folder.glob(f"{condition}.ep*.pt")
+                     if int(path.name.rsplit(".ep", 1)[1][:3]) < keep_episode]
+        else:
+            paths = [path for k in range(since, keep_episode) for path in
+                     (self.checkpoint_path(participant, task, attempt, condition, k),
+                      self.decision_path(participant, task, attempt, condition, k))]
+        for path in paths:
+            path.unlink(missing_ok=True)
+        self._pruned[(folder, condition)] = max(keep_episode, since or 0)
 
     # ------------------------------------------------------------------ imports
     #

@@ -89,6 +89,24 @@ def test_checkpoints_are_atomic_and_pruned(tmp_path: Path) -> None:
         store.load_checkpoint(1, "cartpole", 1, "a", 1)
 
 
+
+def test_each_prune_removes_every_older_checkpoint_and_decision(tmp_path: Path) -> None:
+    store, _ = make_store(tmp_path)
+    folder = store.checkpoint_dir(1, "cartpole", 1)
+    for k in range(4):
+        store.save_checkpoint(1, "cartpole", 1, "a", k, {"k": k})
+        store.save_decision(1, "cartpole", 1, "a", k, {"go_on": True})
+        store.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=k)
+    assert sorted(p.name for p in folder.iterdir()) == ["a.ep003.decision.pt", "a.ep003.pt"]
+    # files another process left behind (it died before pruning) go at the next process's first prune
+    for name in ("a.ep000.pt", "a.ep001.decision.pt"):
+        (folder / name).write_bytes(b"")
+    store.close()
+    again = Store(tmp_path)
+    again.save_checkpoint(1, "cartpole", 1, "a", 4, {"k": 4})
+    again.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=4)
+    assert sorted(p.name for p in folder.iterdir()) == ["a.ep004.pt"]
+
 def _hold_lock(path: str, ready, release) -> None:
     store = Store(path)
     lock = store.lock_participant(1, "cartpole")
