@@ -6,12 +6,14 @@ The browser interface implements the same protocol; the loop does not know which
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 
+from study.store import StoreError
 from tips.agents import get_method
 from tips.feedback import Feedback
 from tips.tasks import Task
@@ -177,5 +179,16 @@ class SimulatedParticipant:
         return {"teacher": self.teacher, "condition": self.condition}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        """The teacher and condition of a checkpoint; StoreError for a teacher that an older version of
+        the platform saved (its parameters lack a field added since, which it would fail on later)."""
+        params = getattr(state["teacher"], "params", None)
+        if isinstance(params, TeacherParams):
+            missing = [f.name for f in dataclasses.fields(TeacherParams) if f.name not in vars(params)]
+            if missing:
+                raise StoreError(
+                    f"cannot resume condition {state['condition']!r}: its checkpoint holds a simulated teacher saved "
+                    f"by an older version of the platform (its parameters have no {', '.join(missing)}); finish the "
+                    "set with that version, or run it again as a new attempt that keeps this one "
+                    "(study run --participant N --task TASK --simulated --redo)")
         self.teacher = state["teacher"]
         self.condition = state["condition"]

@@ -157,3 +157,23 @@ def test_the_conditions_that_explore_start_from_the_sets_one_exploration(clean: 
         np.testing.assert_array_equal(kept[cid][:task.n_explore], explored)  # E starts with the shared exploration
         assert len(kept[cid]) > task.n_explore  # and goes on with the condition's own steps
     assert not np.array_equal(kept["teleop_state"][task.n_explore:], kept["tips"][task.n_explore:])
+
+
+def test_a_checkpoint_whose_teacher_lacks_a_newer_parameter_is_refused_with_what_to_do(tmp_path: Path) -> None:
+    import pickle
+
+    from study.session import condition_info
+    from study.simulation import simulated_participant
+    from study.store import StoreError
+
+    p = load_protocol(small_protocol(tmp_path, participants=1, episodes=2, name="older"))
+    task = p.make_task(1)
+    participant = simulated_participant(p, 1)
+    tips = next(c for c in p.conditions if c.method == "tips")
+    participant.begin_condition(condition_info(p, 1, task, tips, 0, 2))
+    saved = pickle.loads(pickle.dumps(participant.state_dict()))
+    participant.load_state_dict(saved)  # a checkpoint of this version resumes
+    older = pickle.loads(pickle.dumps(participant.state_dict()))
+    del vars(older["teacher"].params)["press_steps"]  # as a version before that field pickled it
+    with pytest.raises(StoreError, match=r"older version .* no press_steps.*--redo"):
+        participant.load_state_dict(older)
