@@ -10,7 +10,6 @@ clipped to the search range.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -71,21 +70,6 @@ PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_proba
                     "spread": 0.3}
 TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10, "patience": 5,
                   "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3}
-
-
-def consistent_ranges(trials: list[tuple[dict[str, Any], float]], params: tuple[Param, ...], max_loss: float,
-                      best: dict[str, Any]) -> dict[str, list[float]]:
-    """Per parameter, the span of its values over the trials (values, loss) whose loss is at most
-    ``max_loss``, and the ``best`` trial's values (so never empty)."""
-    chosen = [values for values, loss in trials if loss <= max_loss] + [best]
-    return {p.name: [float(min(v[p.name] for v in chosen)), float(max(v[p.name] for v in chosen))]
-            for p in params if all(p.name in v for v in chosen)}
-
-
-def narrowed(params: tuple[Param, ...], ranges: dict[str, list[float]]) -> tuple[Param, ...]:
-    """``params`` with the search ranges of those named in ``ranges`` replaced by them (within their own)."""
-    return tuple(dataclasses.replace(p, low=max(p.low, ranges[p.name][0]), high=min(p.high, ranges[p.name][1]))
-                 if p.name in ranges else p for p in params)
 
 
 def profile_of(values: dict[str, Any], params: tuple[Param, ...], varied: tuple[str, ...]) -> dict[str, Any]:
