@@ -7,7 +7,8 @@
    this process, on one study store) and the same work without runner or store (for every
    condition the same agent, simulated teacher, environment seeds and number of episodes, read
    from the first run, with the policy evaluations, but no SQLite, no checkpoints, no progress),
-   one right after the other, the runner first on every other set; the bare returns are checked
+   one right after the other, the runner first on every other set, after an untimed warm-up of both
+   (one episode per condition of each task's first set); the bare returns are checked
    against the stored ones, so both did exactly the same work. Measured next to each other, the
    two see the same machine: a slower or faster stretch of it (on these shared machines the same
    work varies by 5-10 % over minutes) falls on both;
@@ -142,6 +143,7 @@ def main() -> int:
     n_steps_db = len(tables["steps"])
     side = base / "side-by-side"
     Store(side).close()  # as `study simulate` makes the store before its jobs
+    warm_up(protocol, args.protocol, base / "warm-up", stored)
     per_set, steps, mismatches = [], 0, []
     for i, (pid, task) in enumerate(protocol.sets()):
         stored.setdefault((pid, task), {}).setdefault(PRACTICE, [])
@@ -216,6 +218,16 @@ def main() -> int:
                                  "same_data_side_by_side": same_side,
                                  "bars": [{"text": b.text, "met": b.met} for b in bars]})
     return code
+
+
+def warm_up(protocol, protocol_path: Path, scratch: Path, stored: dict[tuple[int, str], dict[str, list[float]]]
+            ) -> None:
+    """One episode per condition of each task's first set through both paths, untimed: the process's
+    first-time costs (imports, environment and kernel set-up) then fall on neither timed path."""
+    firsts = {task: pid for pid, task in reversed(protocol.sets())}
+    for task, pid in firsts.items():
+        simulate_in_worker(str(protocol_path), str(scratch), pid, task, 1, False)
+        bare_participant(protocol, pid, {c: r[:1] for c, r in stored[(pid, task)].items()}, task)
 
 
 def set_seconds(data_dir: Path) -> float:
