@@ -44,7 +44,7 @@ import pandas as pd
 from benchmarks import common
 from study import design
 from study.participants import EpisodeSummary, StepView
-from study.protocol import load_protocol
+from study.protocol import Protocol, load_protocol
 from study.session import condition_info
 from study.simulation import simulate_in_worker, simulated_participant
 from study.store import PRACTICE, Store
@@ -195,8 +195,8 @@ def main() -> int:
     bars += [common.Bar(f"{e} with {w} workers stores the same data as {label}", same[(e, w)])
              for e, w in timings if (e, w) != first_key]
     bars.append(common.Bar(f"the side-by-side runner stores the same data as {label}", same_side))
-    ratio = (runner_sets + around) / bare if around is not None else None
-    if ratio is not None:
+    ratio = None if around is None else (runner_sets + around) / bare
+    if around is not None:
         bars.append(common.Bar(f"runner (its sets + study simulate around them) / bare = {ratio:.3f} <= {GOAL}",
                                ratio <= GOAL))
     if ("process", 2) in timings:
@@ -220,8 +220,8 @@ def main() -> int:
     return code
 
 
-def warm_up(protocol, protocol_path: Path, scratch: Path, stored: dict[tuple[int, str], dict[str, list[float]]]
-            ) -> None:
+def warm_up(protocol: Protocol, protocol_path: Path, scratch: Path,
+            stored: dict[tuple[int, str], dict[str, list[float]]]) -> None:
     """One episode per condition of each task's first set through both paths, untimed: the process's
     first-time costs (imports, environment and kernel set-up) then fall on neither timed path."""
     firsts = {task: pid for pid, task in reversed(protocol.sets())}

@@ -7,6 +7,7 @@ the same command then resumes, and every stored table must equal the uninterrupt
 from __future__ import annotations
 
 import os
+import pickle
 import signal
 import sqlite3
 import subprocess
@@ -22,6 +23,9 @@ from helpers import ROOT, assert_same_data, small_protocol, study
 from study import design
 from study.faults import PHASES
 from study.protocol import load_protocol
+from study.session import condition_info
+from study.simulation import simulated_participant
+from study.store import StoreError
 from tips.dynamics import explore_once
 
 
@@ -160,12 +164,6 @@ def test_the_conditions_that_explore_start_from_the_sets_one_exploration(clean: 
 
 
 def test_a_checkpoint_whose_teacher_lacks_a_newer_parameter_is_refused_with_what_to_do(tmp_path: Path) -> None:
-    import pickle
-
-    from study.session import condition_info
-    from study.simulation import simulated_participant
-    from study.store import StoreError
-
     p = load_protocol(small_protocol(tmp_path, participants=1, episodes=2, name="older"))
     task = p.make_task(1)
     participant = simulated_participant(p, 1)

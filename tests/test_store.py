@@ -89,7 +89,6 @@ def test_checkpoints_are_atomic_and_pruned(tmp_path: Path) -> None:
         store.load_checkpoint(1, "cartpole", 1, "a", 1)
 
 
-
 def test_each_prune_removes_every_older_checkpoint_and_decision(tmp_path: Path) -> None:
     store, _ = make_store(tmp_path)
     folder = store.checkpoint_dir(1, "cartpole", 1)
@@ -106,6 +105,7 @@ def test_each_prune_removes_every_older_checkpoint_and_decision(tmp_path: Path) 
     again.save_checkpoint(1, "cartpole", 1, "a", 4, {"k": 4})
     again.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=4)
     assert sorted(p.name for p in folder.iterdir()) == ["a.ep004.pt"]
+
 
 def _hold_lock(path: str, ready, release) -> None:
     store = Store(path)
