@@ -38,7 +38,7 @@ import tips
 from study import design, faults
 from study.participants import ConditionInfo, EpisodeSummary, Participant, QuestionnaireSpec, StepView
 from study.protocol import Condition, Protocol, protocol_diff
-from study.store import CHECKPOINT_PICKLE, PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader
+from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader, serialise_state
 from study.tlx import validate_answers
 from tips.agents import make_agent
 from tips.dynamics import explore_once
@@ -162,8 +162,8 @@ class ParticipantRun:
         if not done:
             agent.prepare(env, self.exploration(env) if agent.explores else None)
         # what a restart of the first episode goes back to (later episodes go back to their checkpoint)
-        initial = None if done else _serialise({"agent": agent.state_dict(),
-                                                "participant": self.participant.state_dict()})
+        initial = None if done else serialise_state({"agent": agent.state_dict(),
+                                                     "participant": self.participant.state_dict()})
         evaluator = None
         if agent.learns and not info.practice:
             evaluator = Evaluator(self.task, design.evaluation_seeds(seed, self.protocol.episodes.evaluation_rollouts))
@@ -337,13 +337,6 @@ class ParticipantRun:
 
 class _ConditionEnded(Exception):
     """The participant pressed "I'm done" in the middle of an episode."""
-
-
-def _serialise(state: dict[str, Any]) -> bytes:
-    """A deep, detached copy of a state dict (as a checkpoint would store it)."""
-    buffer = io.BytesIO()
-    torch.save(state, buffer, pickle_protocol=CHECKPOINT_PICKLE)
-    return buffer.getvalue()
 
 
 def step_timing(starts: list[float], target: float) -> dict[str, float]:

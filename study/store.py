@@ -208,16 +208,23 @@ class ParticipantLock:
         os.close(self._fd)
 
 
-# pickle protocol 5 writes the arrays of a checkpoint (E, D) as raw bytes: a third the time of torch's default 2
-CHECKPOINT_PICKLE = 5
+def serialise_state(state: dict[str, Any]) -> bytes:
+    """``state`` as the bytes of a checkpoint file (read back by ``torch.load``).
+
+    Pickle protocol 5 writes the arrays (E, D) as raw bytes, a third the time of torch's default 2.
+    torch's older, non-zip layout: the zip layout pays a record per tensor, and a checkpoint holds
+    dozens of small ones (a Reacher TIPS state: 2.8 ms to serialise as zip, 1.0 ms like this); both
+    layouts load the same way, so checkpoints written before still resume.
+    """
+    buffer = io.BytesIO()
+    torch.save(state, buffer, pickle_protocol=5, _use_new_zipfile_serialization=False)
+    return buffer.getvalue()
 
 
 def _write_atomic(path: Path, state: dict[str, Any]) -> Path:
-    """torch.save ``state`` to ``path`` through a synced temporary file and a rename; a failed write
-    leaves no temporary file and is one StoreError saying how to go on."""
-    buffer = io.BytesIO()
-    torch.save(state, buffer, pickle_protocol=CHECKPOINT_PICKLE)
-    _write_bytes_atomic(path, buffer.getvalue(), ": it resumes from the last finished episode")
+    """``state`` to ``path`` through a synced temporary file and a rename; a failed write leaves no
+    temporary file and is one StoreError saying how to go on."""
+    _write_bytes_atomic(path, serialise_state(state), ": it resumes from the last finished episode")
     return path
 
 

@@ -13,6 +13,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +73,28 @@ def test_a_run_killed_at_any_phase_resumes_to_the_uninterrupted_data(
     sessions = [r[0] for r in db.execute("SELECT status FROM sessions ORDER BY id")]
     assert sessions == ["interrupted", "completed"]
     assert db.execute("SELECT COUNT(*) FROM episodes WHERE status = 'running'").fetchone()[0] == 0
+
+
+def test_a_run_resumes_from_checkpoints_written_in_torchs_zip_layout(
+        clean: tuple[Path, Path], tmp_path: Path) -> None:
+    """Checkpoints written before they were saved in torch's non-zip layout still resume."""
+    protocol, reference = clean
+    data = tmp_path / "zip"
+    args = ["run", "--participant", "1", "--simulated", "--protocol", str(protocol), "--data-dir", str(data)]
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1",
+               STUDY_DIE_AT=f"committed:{die_at('committed', protocol) + 1}")
+    killed = subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
+                            text=True, timeout=600)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    written = sorted((data / "checkpoints").rglob("*.pt"))
+    assert any(".decision." not in path.name for path in written)
+    for path in written:
+        assert not zipfile.is_zipfile(path)
+        state = torch.load(path, weights_only=False)
+        torch.save(state, path)  # torch's default: the zip layout
+        assert zipfile.is_zipfile(path)
+    study(*args)
+    assert_same_data(reference, data)
 
 
 def test_a_bad_die_at_setting_is_an_error() -> None:
