@@ -166,37 +166,6 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
     assert first["min_episodes"] == space.TEACHING_START["min_episodes"]
 
 
-
-def test_the_teleoperation_consistent_ranges_span_the_trials_with_a_low_loss_and_narrow_the_search() -> None:
-    trials = [({"reaction_delay": 1, "dead_band_scale": 0.5}, 0.4),
-              ({"reaction_delay": 6, "dead_band_scale": 2.0}, 0.9),
-              ({"reaction_delay": 9, "dead_band_scale": 7.0}, 3.0)]
-    best = {"reaction_delay": 2, "dead_band_scale": 1.0}
-    ranges = space.consistent_ranges(trials, space.PERCEPTION, 1.0, best)
-    assert ranges == {"reaction_delay": [1.0, 6.0], "dead_band_scale": [0.5, 2.0]}
-    assert space.consistent_ranges(trials, space.PERCEPTION, 0.1, best)["reaction_delay"] == [2.0, 2.0]
-    narrow = {p.name: p for p in space.narrowed(space.PERCEPTION, {**ranges, "press_steps": [0.0, 3.0]})}
-    assert (narrow["reaction_delay"].low, narrow["reaction_delay"].high) == (1.0, 6.0)
-    assert (narrow["press_steps"].low, narrow["press_steps"].high) == (1, 3.0)  # never beyond its own range
-    assert narrow["feedback_probability"] == next(p for p in space.PERCEPTION if p.name == "feedback_probability")
-
-
-def test_a_teaching_study_searches_perception_only_within_its_ranges_and_varies_people_beyond_them(
-        tmp_path: Path) -> None:
-    import optuna
-
-    people = {"teleop_return/teleop_action": (0.4, 0.1), "episodes/dcoach": (3.0, 1.0)}
-    settings = fit.Settings(budget=3, seed=2, people=2, people_teaching=2, teleop_episodes=1, horizon=2)
-    ranges = {"reaction_delay": [3.0, 4.0], "dead_band_scale": [1.5, 1.5]}
-    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/teaching/dcoach", "teaching", "cartpole", {}, "dcoach",
-                  people, settings, cap=50, start={"reaction_delay": 8, "spread": 0.4}, ranges=ranges)
-    result = fit.run_study(job)
-    trials = optuna.load_study(study_name=job.name, storage=job.storage).trials
-    assert len(trials) == 3 and trials[0].params["reaction_delay"] == 4  # the start, clamped into its range
-    assert all(3 <= t.params["reaction_delay"] <= 4 and t.params["dead_band_scale"] == 1.5 for t in trials)
-    low, high = result.profile["variation"]["dead_band_scale"]
-    assert low < 1.5 < high  # a person's variation is not clipped to the narrowed search range
-
 @pytest.fixture(scope="module")
 def mini_people(tmp_path_factory: pytest.TempPathFactory) -> Path:
     people = tmp_path_factory.mktemp("mini") / "people"

@@ -125,23 +125,6 @@ def test_no_feedback_inside_the_dead_band() -> None:
     assert h is None
 
 
-def test_the_corrections_band_scales_corrective_teachers_and_never_teleoperation() -> None:
-    narrow = replace(EXACT, dead_band=0.05, correction_band_scale=0.5)  # corrections from 0.025 on
-    inside, between = [cart_obs(0.02), cart_obs(-0.02)], [cart_obs(0.04), cart_obs(-0.04)]
-    teacher = make_teacher("state", CARTPOLE, narrow, 0)
-    assert feed(teacher, inside) == [None, None]
-    assert [int(h[0]) for h in feed(teacher, between)] == [-1, 1]
-    teleop = make_teacher("state_teleop", CARTPOLE, narrow, 0)  # steers with the whole band
-    assert feed(teleop, between) == [None, None]
-    wide = make_teacher("state", CARTPOLE, replace(narrow, correction_band_scale=2.0), 0)  # from 0.1 on
-    assert feed(wide, [cart_obs(0.06), cart_obs(-0.06)]) == [None, None]
-    # a perceived action teacher judges what it sees with the corrections' band; its teleoperation does not
-    perceived = replace(narrow, action_model="perceived")
-    band = np.asarray(perceived.dead_bands("lunarlander", "state", LANDER.n_features))
-    np.testing.assert_allclose(make_teacher("action", LANDER, perceived, 0).seen_band, band * 0.5)
-    np.testing.assert_allclose(make_teacher("action_teleop", LANDER, perceived, 0).seen_band, band)
-
-
 def test_reacher_hold_still_near_the_target_while_the_arm_moves_or_chatters() -> None:
     near = TARGET + np.array([0.005, -0.005])
     teacher = make_teacher("state", REACHER, EXACT, 0)

@@ -10,14 +10,8 @@ Stages, per task of the people's store:
    ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
    teaches with the same drawn parameters, so their teleoperation constrains how they teach (fixing
    the perception first would leave the teaching parameters able only to lower the feedback a
-   person's perception allows). The perception parameters are searched only within the values
-   that reproduced the people's teleoperation in stage 1 (`space.consistent_ranges`: the span of
-   the stage-1 trials whose loss is at most `CONSISTENT_LOSS`), so that the teaching targets cannot
-   buy their fit with a teleoperation no person showed; the corrections' own band
-   (``correction_band_scale``, a teaching parameter) lets a person name errors they would let pass
-   when steering, or the reverse. Runs are whole (to the teacher's own stop
-   or the people's cap) on both sides unless ``horizon`` cuts them (a cut run cannot show how long
-   people teach);
+   person's perception allows). Runs are whole (to the teacher's own stop or the people's cap) on
+   both sides unless ``horizon`` cuts them (a cut run cannot show how long people teach);
 3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation);
 4. the NASA-TLX response model (per task): bounded least squares of the people's mean rating per
    condition and subscale on the simulated experiences (feedback rate, returns seen, failures seen,
@@ -66,10 +60,7 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-# 2: joint perception and teaching studies on whole runs; 3: a press's duration; 4: teaching searches
-# perception within the teleoperation-consistent ranges; 5: corrections have a band of their own
-OBJECTIVE_VERSION = 5
-CONSISTENT_LOSS = 1.0  # a teleoperation loss this low has mean and sd both within the acceptance
+OBJECTIVE_VERSION = 3  # 2: joint perception and teaching studies on whole runs; 3: a press's duration
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -100,7 +91,6 @@ class Job:
     settings: Settings
     cap: int
     start: dict[str, Any] = field(default_factory=dict)  # the first trial's values (default: the stage's start)
-    ranges: dict[str, list[float]] = field(default_factory=dict)  # narrowed search ranges (teaching: perception's)
 
 
 @dataclass
@@ -112,7 +102,6 @@ class StudyResult:
     seconds: float
     values: dict[str, float]
     params: dict[str, Any] = field(default_factory=dict)  # the best trial's values
-    consistent: dict[str, list[float]] = field(default_factory=dict)  # `space.consistent_ranges` of its trials
 
 
 def _loss(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
@@ -164,7 +153,6 @@ def run_study(job: Job) -> StudyResult:
         varied = (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED)
         start = {**space.PERCEPTION_START, **space.TEACHING_START}
     start = {**start, **job.start}
-    search = space.narrowed(params, job.ranges)  # a person's variation stays clipped to the whole ranges
     sampler = optuna.samplers.TPESampler(seed=job.settings.seed + stable_hash(job.name) % 100_000,
                                          multivariate=True, n_startup_trials=min(6, job.settings.budget))
     study = optuna.create_study(study_name=job.name, storage=open_storage(job.storage), sampler=sampler,
@@ -178,7 +166,7 @@ def run_study(job: Job) -> StudyResult:
                          f"{differ}; give --out another path (or remove that file) to fit afresh")
     if not study.trials:
         study.set_user_attr("objective", made_of)
-        study.enqueue_trial({k: min(max(v, p.low), p.high) if (p := _param(search, k)) else v
+        study.enqueue_trial({k: min(max(v, p.low), p.high) if (p := _param(params, k)) else v
                              for k, v in start.items()})
 
     def profile_for(values: dict[str, Any]) -> dict[str, Any]:
@@ -187,7 +175,7 @@ def run_study(job: Job) -> StudyResult:
         return mine
 
     def objective(trial: Any) -> float:
-        values = {p.name: p.suggest(trial) for p in search}
+        values = {p.name: p.suggest(trial) for p in params}
         values["spread"] = space.SPREAD.suggest(trial)
         loss, parts = _loss(job.people, _simulate(job, sim, profile_for(values)))
         for target, part in parts.items():
@@ -199,12 +187,10 @@ def run_study(job: Job) -> StudyResult:
         study.optimize(objective, n_trials=job.settings.budget - done)
     sim.close()
     best = study.best_trial
-    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    consistent = space.consistent_ranges([(t.params, float(t.value)) for t in complete], params, CONSISTENT_LOSS,
-                                         best.params) if job.stage == "perception" else {}
-    return StudyResult(job.name, profile_for(dict(best.params)), float(best.value), len(complete),
+    return StudyResult(job.name, profile_for(dict(best.params)), float(best.value),
+                       sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
                        time.perf_counter() - started, {k: float(v) for k, v in best.user_attrs.items()},
-                       dict(best.params), consistent)
+                       dict(best.params))
 
 
 def objective_of(job: Job) -> dict[str, Any]:
@@ -213,8 +199,7 @@ def objective_of(job: Job) -> dict[str, Any]:
     return {"version": OBJECTIVE_VERSION, "stage": job.stage, "task": job.task, "overrides": job.overrides,
             "unit": job.unit, "cap": job.cap, "seed": s.seed, "people": s.people,
             "people_teaching": s.people_teaching, "teleop_episodes": s.teleop_episodes, "horizon": s.horizon,
-            "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())},
-            "ranges": {k: [round(float(v), 12) for v in r] for k, r in sorted(job.ranges.items())}}
+            "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())}}
 
 
 def open_storage(url: str) -> Any:
@@ -366,7 +351,7 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     jobs = [Job(url, f"{t}/teaching/{m}", "teaching", t, overrides[t], m,
                 _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}" or (
                     x.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and x.endswith(f"/{m}"))),
-                settings, cap, start=perception[(t, sp)].params, ranges=perception[(t, sp)].consistent)
+                settings, cap, start=perception[(t, sp)].params)
             for t in tasks for m, sp in METHOD_SPACE.items()]
     say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r
@@ -398,7 +383,6 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
             "settings": asdict(settings), "seconds": round(seconds, 1), "storage": storage.name,
             "loss": {r.name: round(r.loss, 4) for r in studies},
             "trials": {r.name: r.trials for r in studies},
-            "teaching_perception_ranges": {r.name: r.consistent for r in perception.values()},
             "sets": {t: int(episodes[episodes["task"] == t]["participant"].nunique()) for t in tasks},
         },
         "tasks": profile_tasks,

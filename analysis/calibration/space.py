@@ -2,8 +2,7 @@
 
 Perception and motor parameters (`PERCEPTION`) are first fitted per task and feedback space on the
 teleoperation targets alone; from there they are fitted again together with the teaching
-parameters (`teaching_params`: how much feedback a person gives over episodes, how large an error
-they correct, and when they stop),
+parameters (`teaching_params`: how much feedback a person gives over episodes and when they stop),
 per task and method, on the teleoperation and the teaching targets. A study has one relative
 ``spread``: a varied field's range between people is ``centre * (1 - spread) .. centre * (1 + spread)``,
 clipped to the search range.
@@ -11,7 +10,6 @@ clipped to the search range.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -54,7 +52,6 @@ def teaching_params(cap: int) -> tuple[Param, ...]:
     """The teaching parameters; stop counts range up to the people's episode cap."""
     return (
         Param("engagement", "float", 0.02, 1.0, log=True),
-        Param("correction_band_scale", "float", 0.1, 4.0, log=True),  # the corrections' band over teleoperation's
         Param("fatigue", "float", 0.0, 0.3),
         Param("thinning", "float", 0.0, 1.0),
         Param("min_episodes", "int", 1, cap),
@@ -71,24 +68,8 @@ SPREAD = Param("spread", "float", 0.0, 0.9)
 PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_probability": 0.8,
                     "error_probability": 0.05, "decision_interval": 1, "press_steps": 1,
                     "spread": 0.3}
-TEACHING_START = {"engagement": 1.0, "correction_band_scale": 1.0, "fatigue": 0.0, "thinning": 0.5,
-                  "min_episodes": 10, "patience": 5, "satisfied_return": 1.2, "satisfied_episodes": 1,
-                  "spread": 0.3}
-
-
-def consistent_ranges(trials: list[tuple[dict[str, Any], float]], params: tuple[Param, ...], max_loss: float,
-                      best: dict[str, Any]) -> dict[str, list[float]]:
-    """Per parameter, the span of its values over the trials (values, loss) whose loss is at most
-    ``max_loss``, and the ``best`` trial's values (so never empty)."""
-    chosen = [values for values, loss in trials if loss <= max_loss] + [best]
-    return {p.name: [float(min(v[p.name] for v in chosen)), float(max(v[p.name] for v in chosen))]
-            for p in params if all(p.name in v for v in chosen)}
-
-
-def narrowed(params: tuple[Param, ...], ranges: dict[str, list[float]]) -> tuple[Param, ...]:
-    """``params`` with the search ranges of those named in ``ranges`` replaced by them (within their own)."""
-    return tuple(dataclasses.replace(p, low=max(p.low, ranges[p.name][0]), high=min(p.high, ranges[p.name][1]))
-                 if p.name in ranges else p for p in params)
+TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10, "patience": 5,
+                  "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3}
 
 
 def profile_of(values: dict[str, Any], params: tuple[Param, ...], varied: tuple[str, ...]) -> dict[str, Any]:

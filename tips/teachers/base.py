@@ -75,8 +75,7 @@ class BaseTeacher(ABC):
         self.params = params
         self.rng = np.random.Generator(np.random.PCG64(seed))
         n_dims = task.n_features if self.space == "state" else (1 if task.discrete else task.action_dim)
-        self.dead_band = np.asarray(params.scaled_dead_bands(task.name, self.space, n_dims, corrective=self.thins),
-                                    dtype=np.float64)
+        self.dead_band = np.asarray(params.scaled_dead_bands(task.name, self.space, n_dims), dtype=np.float64)
         self.look_ahead = params.look_ahead(task.name)
         self.counters = TeacherCounters()
         self._seen: deque[np.ndarray] = deque(maxlen=params.reaction_delay + 1)
