@@ -1,5 +1,5 @@
 # Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).
-# Data: /tmp/c2/people (cartpole 5 sets, reacher 4 sets, lunarlander 2 sets).
+# Data: /tmp/c2/people (cartpole 5 sets, reacher 4 sets, lunarlander 2 sets): tips2020 import of /work/shared/legacy-2020, files sha256 05f83e1dfdd8dd28.
 # Fit targets only: teleoperation returns per space, episodes taught and feedback rates per method,
 # NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning
 # curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same
@@ -47,6 +47,12 @@ calibration:
     reacher: 4
     lunarlander: 2
   data: /tmp/c2/people
+  imports:
+  - format: tips2020
+    source: /work/shared/legacy-2020
+    source_git_commit: null
+    files_sha256: 05f83e1dfdd8dd283116152e24efd0720f9b12caac74aca78b09ad1b48e75e55
+    importer_version: tips2020-1
 tasks:
   cartpole:
     state:

@@ -259,3 +259,31 @@ def test_the_shipped_protocols_use_the_oracle_profile_and_the_calibrated_one_is_
         for space_name in ("state", "action"):
             assert calibrated.teacher_params(1, 3, task, space_name).action_model == "perceived"
         assert calibrated.simulated.tlx_values(task)  # a fitted TLX model per task
+
+
+def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_data_it_was_fitted_on(
+        tmp_path: Path, mini_people: Path) -> None:
+    from analysis.load import load_study
+
+    out = tmp_path / "fitted.yaml"
+    study("calibrate", "--data", str(mini_people), "--out", str(out), "--budget", "1", "--tasks", "cartpole")
+    profile = yaml.safe_load(out.read_text())
+    row = load_study(mini_people).imported["imports"].iloc[0]
+    (recorded,) = profile["calibration"]["imports"]
+    assert (recorded["format"], recorded["source"], recorded["files_sha256"]) == (
+        row["format"], row["source"], row["files_sha256"])
+    assert f"files sha256 {row['files_sha256'][:16]}" in out.read_text().splitlines()[1]
+    assert out.with_suffix(".fit.json").is_file() and out.with_suffix(".optuna.db").is_file()
+    data = yaml.safe_load(DEMO.read_text())
+    data["simulated"] = {"profile": out.name}
+    (tmp_path / "proto.yaml").write_text(yaml.safe_dump(data))
+    protocol = load_protocol(tmp_path / "proto.yaml")
+    fitted = profile["tasks"]["cartpole"]["state"]["teacher"]["reaction_delay"]
+    low, high = profile["tasks"]["cartpole"]["state"]["variation"].get("reaction_delay", [fitted, fitted])
+    assert low <= protocol.teacher_params(1, 3, "cartpole", "state").reaction_delay <= high
+    study("run", "--participant", "1", "--simulated", "--max-episodes", "1", "--protocol", str(tmp_path / "proto.yaml"),
+          "--data-dir", str(tmp_path / "data"))
+    from analysis.calibration.section import section
+
+    sec, _ = section(load_study(mini_people), load_study(tmp_path / "data"), tmp_path)
+    assert f"files sha256 {row['files_sha256']})" in " ".join(sec.paragraphs)  # the report names the data too

@@ -46,6 +46,14 @@ def _store(data_dir: Path) -> Any:
     return data
 
 
+def provenance(data: Any) -> list[dict[str, Any]]:
+    """What identifies the people's data whatever folder holds the store: per import its format, source,
+    source commit, the digest over its files and the importer's version."""
+    keep = ["format", "source", "source_git_commit", "files_sha256", "importer_version"]
+    rows = data.imported["imports"].sort_values("id")[keep].to_dict("records")
+    return [{k: (None if pd.isna(v) else str(v)) for k, v in row.items()} for row in rows]
+
+
 def people_frames(data_dir: Path, tasks: list[str] | None = None) -> tuple[Any, pd.DataFrame, pd.DataFrame, list[str]]:
     """(StudyData, episodes, tlx, tasks) of an imported store; StoreError naming the path otherwise."""
     data = _store(data_dir)
@@ -78,11 +86,15 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
     storage = out.with_suffix(".optuna.db")
     result = fit.calibrate(episodes, tlx, task_objects, overrides, protocol.episodes.max_per_condition, storage,
                            settings, on_stage=progress)
+    imports = provenance(data)
     result.profile["calibration"]["data"] = str(data_dir)
+    result.profile["calibration"]["imports"] = imports
     sets = ', '.join(f'{t} {n} sets' for t, n in result.profile['calibration']['sets'].items())
+    sources = "; ".join(f"{i['format']} import of {i['source']}, files sha256 {i['files_sha256'][:16]}"
+                        for i in imports)
     header = (
         "# Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).\n"
-        f"# Data: {data_dir} ({sets}).\n"
+        f"# Data: {data_dir} ({sets}): {sources}.\n"
         "# Fit targets only: teleoperation returns per space, episodes taught and feedback rates per method,\n"
         "# NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning\n"
         "# curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same\n"

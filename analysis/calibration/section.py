@@ -65,7 +65,9 @@ def section(people: Any, simulated: Any, figure_dir: Path) -> tuple[ReportSectio
         settings = calib.get("settings", {})
         sec.paragraphs.append(
             f"Fit: {calib.get('optimiser', 'optimiser not recorded')}; budget {settings.get('budget')} trials per "
-            f"study, seed {settings.get('seed')}, {calib.get('seconds')} s; data {calib.get('data')}.")
+            f"study, seed {settings.get('seed')}, {calib.get('seconds')} s; data {calib.get('data')}"
+            + "".join(f"; {i.get('format')} import of {i.get('source')} (files sha256 {i.get('files_sha256')})"
+                      for i in calib.get("imports", [])) + ".")
         sec.items.extend(f"loss of {name}: {loss}" for name, loss in calib.get("loss", {}).items())
     else:
         sec.paragraphs.append("The profile records no fit (it was not written by `study calibrate`).")
