@@ -139,9 +139,9 @@ def main(argv: list[str] | None = None) -> int:
                            [(f"{fit_record['seconds']:.0f}", s["budget"], len(fit_record["studies"]), s["seed"],
                              s["workers"], f"{s['people']} / {s.get('people_teaching', s['people'])}",
                              "whole runs" if s["horizon"] is None else s["horizon"])]))
-        print("\n" + common.table(["study", "loss", "trials", "seconds"],
-                                  [(x["name"], f"{x['loss']:.3f}", x["trials"], f"{x['seconds']:.0f}")
-                                   for x in fit_record["studies"]]))
+        print("\n" + common.table(["study", "loss", "trials", "of them resumed", "seconds (this run)"],
+                                  [(x["name"], f"{x['loss']:.3f}", x["trials"], x.get("resumed", 0),
+                                    f"{x['seconds']:.0f}") for x in fit_record["studies"]]))
     else:
         print(f"no fit record at {args.fit_json}")
     print("\nTimings on a shared 2-core machine.")
@@ -151,8 +151,14 @@ def main(argv: list[str] | None = None) -> int:
     bars = [common.Bar(f"fit target {r.task} {r.target}: mean within 1 sd, sd within x2", bool(r.passes))
             for r in fits.itertuples()]
     if fit_record:
-        bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores ({fit_record['seconds']:.0f} s)",
-                               fit_record["seconds"] < HOUR))
+        resumed = sum(x.get("resumed", 0) for x in fit_record["studies"])
+        if resumed:  # the trials run before are not in the time: it cannot pass for a whole fit's
+            bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores: not measured, {resumed} "
+                                   f"of its trials ran before the recorded {fit_record['seconds']:.0f} s (a resumed "
+                                   "fit; fit afresh to time it)", False))
+        else:
+            bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores "
+                                   f"({fit_record['seconds']:.0f} s)", fit_record["seconds"] < HOUR))
     common.write_json(args.out, {
         "protocol": str(args.protocol.name), "participants": args.participants, "reduced": reduced,
         "simulate_seconds": simulate_seconds, "fit_targets": json.loads(fits.to_json(orient="records")),

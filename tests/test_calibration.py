@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 from pathlib import Path
@@ -131,13 +132,14 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
                   "action", people, settings, cap=50)
     first = fit.run_study(job)
-    assert first.trials == 2 and math.isfinite(first.loss)
+    assert first.trials == 2 and first.resumed == 0 and math.isfinite(first.loss)
     assert first.profile["teacher"]["action_model"] == "perceived"
     twin = fit.run_study(fit.Job(f"sqlite:///{tmp_path / 't.db'}", *list(vars(job).values())[1:]))
     assert twin.loss == first.loss and twin.profile == first.profile  # same seed, same data: same fit
     more = fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people,
                                  fit.Settings(budget=3, seed=1, people=2, teleop_episodes=1), 50))
     assert more.trials == 3 and more.loss <= first.loss  # resumed: one trial more, the best kept
+    assert more.resumed == 2  # and it says how many trials its time does not include
     other = fit.Settings(budget=4, seed=1, people=2, teleop_episodes=2)  # another objective: never mixed in
     with pytest.raises(UsageError, match="teleop_episodes"):
         fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people, other, 50))
@@ -274,6 +276,12 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
         row["format"], row["source"], row["files_sha256"])
     assert f"files sha256 {row['files_sha256'][:16]}" in out.read_text().splitlines()[1]
     assert out.with_suffix(".fit.json").is_file() and out.with_suffix(".optuna.db").is_file()
+    assert "resumed_trials" not in profile["calibration"]
+    study("calibrate", "--data", str(mini_people), "--out", str(out), "--budget", "1", "--tasks", "cartpole")
+    again = yaml.safe_load(out.read_text())
+    assert again["tasks"] == profile["tasks"]  # the complete studies resumed: the same fit
+    assert set(again["calibration"]["resumed_trials"].values()) == {1}
+    assert {s["resumed"] for s in json.loads(out.with_suffix(".fit.json").read_text())["studies"]} == {1}
     data = yaml.safe_load(DEMO.read_text())
     data["simulated"] = {"profile": out.name}
     (tmp_path / "proto.yaml").write_text(yaml.safe_dump(data))

@@ -102,6 +102,7 @@ class StudyResult:
     seconds: float
     values: dict[str, float]
     params: dict[str, Any] = field(default_factory=dict)  # the best trial's values
+    resumed: int = 0  # trials the storage held before this run (their time is not in ``seconds``)
 
 
 def _loss(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
@@ -190,7 +191,7 @@ def run_study(job: Job) -> StudyResult:
     return StudyResult(job.name, profile_for(dict(best.params)), float(best.value),
                        sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
                        time.perf_counter() - started, {k: float(v) for k, v in best.user_attrs.items()},
-                       dict(best.params))
+                       dict(best.params), done)
 
 
 def objective_of(job: Job) -> dict[str, Any]:
@@ -383,6 +384,7 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
             "settings": asdict(settings), "seconds": round(seconds, 1), "storage": storage.name,
             "loss": {r.name: round(r.loss, 4) for r in studies},
             "trials": {r.name: r.trials for r in studies},
+            **({"resumed_trials": {r.name: r.resumed for r in studies}} if any(r.resumed for r in studies) else {}),
             "sets": {t: int(episodes[episodes["task"] == t]["participant"].nunique()) for t in tasks},
         },
         "tasks": profile_tasks,
