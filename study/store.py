@@ -213,7 +213,7 @@ def serialise_state(state: dict[str, Any]) -> bytes:
 
     Pickle protocol 5 writes the arrays (E, D) as raw bytes, a third the time of torch's default 2.
     torch's older, non-zip layout: the zip layout pays a record per tensor, and a checkpoint holds
-    dozens of small ones (a Reacher TIPS state: 2.8 ms to serialise as zip, 1.0 ms like this); both
+    dozens of small ones (a 1.5 MB Reacher checkpoint: 2.8 ms to serialise as zip, 1.0 ms like this); both
     layouts load the same way, so checkpoints written before still resume.
     """
     buffer = io.BytesIO()
