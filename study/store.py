@@ -597,8 +597,8 @@ class Store:
         if row is None:
             return self.data_dir / f"checkpoints/p{participant:03d}/{task}/a{attempt}"
         # an attempt's folder is fixed when its row is made (opening an older store renames it first)
-        self._checkpoint_dirs[(participant, task, attempt)] = self.data_dir / row[0]
-        return self.data_dir / row[0]
+        folder = self._checkpoint_dirs[(participant, task, attempt)] = self.data_dir / row[0]
+        return folder
 
     def checkpoint_path(self, participant: int, task: str, attempt: int, condition: str, episode: int) -> Path:
         return self.checkpoint_dir(participant, task, attempt) / f"{condition}.ep{episode:03d}.pt"
