@@ -7,12 +7,12 @@
         for each episode up to max_episodes, until the participant stops:
             every step: h = participant.feedback(view); a = agent.act(s, h); s' = env.step(a)
             agent.end_episode(); evaluate the policy alone; checkpoint; commit the episode
-            show the return; the participant goes on or stops (saved with their state, then stored)
+            show the return; the participant goes on or stops (stored with their state after it)
         NASA-TLX
 The loop resumes where the store says it stopped: finished episodes are never run again, an
 unfinished one is marked interrupted and run again from its start, and the agent and (simulated)
 participant are restored from the checkpoint of the last finished episode - the participant as they
-were after deciding to go on, when that decision was saved, else as before it, and asked again. So a
+were after deciding to go on, when that decision was stored, else as before it, and asked again. So a
 run killed between any two of its writes resumes to the data of an uninterrupted run
 (`study.faults` kills a run at a chosen phase for the tests).
 """
@@ -209,7 +209,7 @@ class ParticipantRun:
 
     def restore(self, agent: Any, cid: str, k: int, initial: bytes | None) -> dict[str, Any] | None:
         """Agent and participant as they were before episode ``k``: the checkpoint after episode k - 1,
-        then the participant as they were after deciding to go on, if that decision was saved (returned);
+        then the participant as they were after deciding to go on, if that decision was stored (returned);
         for k = 0 the prepared state ``initial``."""
         if k == 0:
             state = torch.load(io.BytesIO(initial), weights_only=False)
@@ -225,8 +225,9 @@ class ParticipantRun:
     def resume_decision(self, row: Any, info: ConditionInfo, decision: dict[str, Any] | None) -> bool:
         """Whether the participant had stopped after the last finished episode ``row``, on resuming.
 
-        Stored in the database: that. Saved but not yet stored (the run died in between): store it.
-        Not made yet: ask the participant now, restored to where they were before deciding.
+        Stored: that. Saved in a version-2 store's decision file but not stored (the run died in
+        between): store it. Not made yet: ask the participant now, restored to where they were before
+        deciding.
         """
         if row["participant_stopped"] is not None:
             return bool(row["participant_stopped"])
@@ -246,9 +247,7 @@ class ParticipantRun:
             episodes_left=info.max_episodes - row["episode"] - 1, terminated=bool(row["terminated"]))
         go_on = self.participant.end_episode(summary)
         faults.reached("decided")
-        self.store.save_decision(self.pid, self.tname, self.attempt, info.condition, row["episode"],
-                                 {"go_on": go_on, "participant": self.participant.state_dict()})
-        self.store.record_decision(row["id"], stopped=not go_on)
+        self.store.record_decision(row["id"], stopped=not go_on, participant_state=self.participant.state_dict())
         faults.reached("decision_stored")
         if not go_on:
             self.store.log_event(self.session_id, "participant_stopped", participant=self.pid,

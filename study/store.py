@@ -18,8 +18,9 @@ Guarantees:
   deleted); the episode is then run again from its start under a new row.
 - The checkpoint after episode k is written atomically (temp file + rename) *before* episode k
   is committed; resuming loads the checkpoint of the last committed episode. The participant's
-  go-on decision after episode k is saved with their state (``*.decision.pt``) before it is stored
-  in the database. Older checkpoints of a condition are removed once a newer episode is committed
+  go-on decision after episode k is stored in one transaction with their state after making it
+  (`decisions`, the latest per condition), so a resume continues with the participant as they were
+  after deciding. Older checkpoints of a condition are removed once a newer episode is committed
   (they are derived state: the stored steps and evaluations are the data).
 - A session whose process died stays ``running`` until the set is run again; it is then
   marked ``interrupted``.
@@ -33,8 +34,10 @@ Guarantees:
   study (`imported_baselines`) and series outside the design (`imported_series`).
 
 Schema versions: 1 keyed everything by participant (one task each); 2 keys by (participant, task)
-and adds the import tables. `Store` upgrades an older file in place, in one transaction;
-`StoreReader` never writes, and reads an older file through an upgraded copy in memory.
+and adds the import tables; 3 adds `decisions` (version 2 kept the decision's state in a
+``*.decision.pt`` file beside the checkpoint, still read on resume). `Store` upgrades an older file
+in place, in one transaction; `StoreReader` never writes, and reads an older file through an upgraded
+copy in memory.
 """
 
 from __future__ import annotations
@@ -61,7 +64,7 @@ import torch
 
 from study import faults
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 DB_NAME = "study.db"
 PRACTICE = "__practice__"
 RECORDING = "recording"  # status of an imported run's steps that cannot be told apart by episode (episode -1)
@@ -105,6 +108,10 @@ CREATE TABLE IF NOT EXISTS steps (
     obs BLOB NOT NULL, action BLOB NOT NULL, feedback BLOB, reward REAL,
     demonstrated INTEGER NOT NULL, terminated INTEGER NOT NULL, truncated INTEGER NOT NULL,
     wall_time REAL NOT NULL, PRIMARY KEY (episode_id, t)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS decisions (
+    participant INTEGER NOT NULL, task TEXT NOT NULL, attempt INTEGER NOT NULL, condition TEXT NOT NULL,
+    episode INTEGER NOT NULL, state BLOB NOT NULL,
+    PRIMARY KEY (participant, task, attempt, condition));
 CREATE TABLE IF NOT EXISTS evaluations (
     episode_id INTEGER PRIMARY KEY REFERENCES episodes(id), mean_return REAL NOT NULL,
     returns TEXT NOT NULL, seeds TEXT NOT NULL);
@@ -501,10 +508,18 @@ class Store:
     def episode(self, episode_id: int) -> sqlite3.Row:
         return self.db.execute("SELECT * FROM episodes WHERE id = ?", (episode_id,)).fetchone()
 
-    def record_decision(self, episode_id: int, stopped: bool) -> None:
-        """Whether the participant stopped after this (completed) episode."""
+    def record_decision(self, episode_id: int, stopped: bool, participant_state: dict[str, Any] | None = None
+                        ) -> None:
+        """Whether the participant stopped after this (completed) episode; with ``participant_state``
+        (their state after deciding), both in one transaction, the state replacing the condition's last."""
+        blob = None if participant_state is None else serialise_state(
+            {"go_on": not stopped, "participant": participant_state})
         with self.transaction():
             self.db.execute("UPDATE episodes SET participant_stopped = ? WHERE id = ?", (int(stopped), episode_id))
+            if blob is not None:
+                self.db.execute(
+                    "INSERT OR REPLACE INTO decisions SELECT participant, task, attempt, condition, episode, ? "
+                    "FROM episodes WHERE id = ?", (blob, episode_id))
 
     def evaluation_mean(self, episode_id: int) -> float | None:
         """The mean return of the policy evaluation after an episode (None when there was none)."""
@@ -628,29 +643,30 @@ class Store:
             raise StoreError(f"cannot resume: the checkpoint {path} after episode {episode + 1} is missing")
         return torch.load(path, weights_only=False)
 
-    def decision_path(self, participant: int, task: str, attempt: int, condition: str, episode: int) -> Path:
+    def legacy_decision_path(self, participant: int, task: str, attempt: int, condition: str, episode: int
+                             ) -> Path:
+        """Where schema version 2 kept the decision after ``episode`` and the participant's state."""
         return self.checkpoint_dir(participant, task, attempt) / f"{condition}.ep{episode:03d}.decision.pt"
-
-    def save_decision(self, participant: int, task: str, attempt: int, condition: str, episode: int,
-                      state: dict[str, Any]) -> Path:
-        """The participant's go-on decision after ``episode`` and their state after making it (atomic).
-
-        Written before the decision is stored in the database: a resume that finds the file but not
-        the database row takes the decision from here instead of asking the participant again.
-        """
-        return _write_atomic(self.decision_path(participant, task, attempt, condition, episode), state)
 
     def load_decision(self, participant: int, task: str, attempt: int, condition: str,
                       episode: int) -> dict[str, Any] | None:
-        path = self.decision_path(participant, task, attempt, condition, episode)
+        """The go-on decision after ``episode`` with the participant's state after it (``go_on``,
+        ``participant``), when it was stored: from the database, or a version-2 store's file."""
+        row = self.db.execute("SELECT state FROM decisions WHERE participant = ? AND task = ? AND attempt = ? "
+                              "AND condition = ? AND episode = ?",
+                              (participant, task, attempt, condition, episode)).fetchone()
+        if row is not None:
+            return torch.load(io.BytesIO(row[0]), weights_only=False)
+        path = self.legacy_decision_path(participant, task, attempt, condition, episode)
         return torch.load(path, weights_only=False) if path.exists() else None
 
     def prune_checkpoints(self, participant: int, task: str, attempt: int, condition: str,
                           keep_episode: int) -> None:
-        """Remove this condition's checkpoints and decisions older than ``keep_episode`` (derived state).
+        """Remove this condition's checkpoints older than ``keep_episode`` (derived state).
 
         The first prune of a condition in this process looks at every file of the condition (a run
-        that died may have left older ones); later ones remove the files of the episodes in between.
+        that died may have left older ones, and a version-2 store decision files); later ones remove
+        the checkpoints of the episodes in between.
         """
         folder = self.checkpoint_dir(participant, task, attempt)
         since = self._pruned.get((folder, condition))
@@ -658,9 +674,8 @@ class Store:
             paths = [path for path in folder.glob(f"{condition}.ep*.pt")
                      if int(path.name.rsplit(".ep", 1)[1][:3]) < keep_episode]
         else:
-            paths = [path for k in range(since, keep_episode) for path in
-                     (self.checkpoint_path(participant, task, attempt, condition, k),
-                      self.decision_path(participant, task, attempt, condition, k))]
+            paths = [self.checkpoint_path(participant, task, attempt, condition, k)
+                     for k in range(since, keep_episode)]
         for path in paths:
             path.unlink(missing_ok=True)
         self._pruned[(folder, condition)] = max(keep_episode, since or 0)
@@ -962,10 +977,12 @@ KEYED_TABLES = {"protocol_versions": ("hash",), "participants": ("participant", 
                 "attempts": ("participant", "task", "attempt"),
                 "conditions": ("participant", "task", "attempt", "condition"),
                 "steps": ("episode_id", "t"), "evaluations": ("episode_id",),
-                "questionnaires": ("participant", "task", "attempt", "condition", "instrument")}
-UPDATED_TABLES = ("attempts", "conditions")  # keyed rows the session loop updates; the others are never rewritten
+                "questionnaires": ("participant", "task", "attempt", "condition", "instrument"),
+                "decisions": ("participant", "task", "attempt", "condition")}
+# keyed rows the session loop updates; the others are never rewritten
+UPDATED_TABLES = ("attempts", "conditions", "decisions")
 TRANSFER_ORDER = ("protocol_versions", "participants", "attempts", "sessions", "conditions", "episodes", "steps",
-                  "evaluations", "questionnaires", "events")
+                  "evaluations", "questionnaires", "decisions", "events")
 _OF_SET = "participant = ? AND task = ?"
 _SELECT_SET = {
     "protocol_versions": "SELECT * FROM protocol_versions ORDER BY first_used",
@@ -979,6 +996,7 @@ _SELECT_SET = {
     "evaluations": "SELECT v.* FROM evaluations v JOIN episodes e ON e.id = v.episode_id "
                    "WHERE e.participant = ? AND e.task = ?",
     "questionnaires": f"SELECT * FROM questionnaires WHERE {_OF_SET}",
+    "decisions": f"SELECT * FROM decisions WHERE {_OF_SET}",
     "events": "SELECT v.* FROM events v JOIN sessions s ON s.id = v.session_id "
               "WHERE s.participant = ? AND s.task = ? ORDER BY v.id",
 }

@@ -6,6 +6,7 @@ the same command then resumes, and every stored table must equal the uninterrupt
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
 import signal
@@ -26,7 +27,7 @@ from study.faults import PHASES
 from study.protocol import load_protocol
 from study.session import condition_info
 from study.simulation import simulated_participant
-from study.store import StoreError
+from study.store import SCHEMA_VERSION, StoreError
 from tips.dynamics import explore_once
 
 
@@ -87,7 +88,7 @@ def test_a_run_resumes_from_checkpoints_written_in_torchs_zip_layout(
                             text=True, timeout=600)
     assert killed.returncode == -signal.SIGKILL, killed.stderr
     written = sorted((data / "checkpoints").rglob("*.pt"))
-    assert any(".decision." not in path.name for path in written)
+    assert written
     for path in written:
         assert not zipfile.is_zipfile(path)
         state = torch.load(path, weights_only=False)
@@ -95,6 +96,42 @@ def test_a_run_resumes_from_checkpoints_written_in_torchs_zip_layout(
         assert zipfile.is_zipfile(path)
     study(*args)
     assert_same_data(reference, data)
+
+
+def test_a_version_2_store_killed_between_saving_and_storing_a_decision_resumes_with_the_files_decision(
+        clean: tuple[Path, Path], tmp_path: Path) -> None:
+    """Version 2 saved the decision with the participant's state in a file, then stored it: a run
+    killed in between, resumed by this code (which upgrades the store), takes the file's decision
+    instead of asking again (the file here says stop, where asking again would go on)."""
+    protocol, _ = clean
+    data = tmp_path / "v2"
+    args = ["run", "--participant", "1", "--simulated", "--protocol", str(protocol), "--data-dir", str(data)]
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1",
+               STUDY_DIE_AT=f"decision_stored:{die_at('decision_stored', protocol)}")
+    killed = subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
+                            text=True, timeout=600)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    # the same moment as version 2 left it: the state in the decision file, the decision not stored
+    db = sqlite3.connect(data / "study.db", isolation_level=None)
+    key = db.execute("SELECT d.participant, d.task, d.attempt, d.condition, d.episode, d.state FROM decisions d "
+                     "JOIN episodes e USING (participant, task, attempt, condition, episode) "
+                     "ORDER BY e.id DESC LIMIT 1").fetchone()
+    decision = torch.load(io.BytesIO(key[5]), weights_only=False)
+    assert decision["go_on"]
+    folder = data / db.execute("SELECT checkpoints FROM attempts").fetchone()[0]
+    torch.save(decision | {"go_on": False}, folder / f"{key[3]}.ep{key[4]:03d}.decision.pt")
+    where = "participant = ? AND task = ? AND attempt = ? AND condition = ?"
+    db.execute(f"UPDATE episodes SET participant_stopped = NULL WHERE {where} AND episode = ?", key[:5])
+    db.execute("DROP TABLE decisions")
+    db.execute("UPDATE meta SET value = '2' WHERE key = 'schema_version'")
+    db.close()
+    study(*args)
+    db = sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True)
+    assert db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == str(SCHEMA_VERSION)
+    episodes = db.execute(f"SELECT episode, participant_stopped FROM episodes WHERE {where} AND status = 'completed' "
+                          "ORDER BY episode", key[:4]).fetchall()
+    assert episodes[-1] == (key[4], 1)
+    assert db.execute(f"SELECT stop_reason FROM conditions WHERE {where}", key[:4]).fetchone()[0] == "participant"
 
 
 def test_a_bad_die_at_setting_is_an_error() -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from study.store import EpisodeKey, Store, StoreError, open_readonly
 
@@ -89,22 +90,54 @@ def test_checkpoints_are_atomic_and_pruned(tmp_path: Path) -> None:
         store.load_checkpoint(1, "cartpole", 1, "a", 1)
 
 
-def test_each_prune_removes_every_older_checkpoint_and_decision(tmp_path: Path) -> None:
+def test_each_prune_removes_every_older_checkpoint(tmp_path: Path) -> None:
     store, _ = make_store(tmp_path)
     folder = store.checkpoint_dir(1, "cartpole", 1)
     for k in range(4):
         store.save_checkpoint(1, "cartpole", 1, "a", k, {"k": k})
-        store.save_decision(1, "cartpole", 1, "a", k, {"go_on": True})
         store.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=k)
-    assert sorted(p.name for p in folder.iterdir()) == ["a.ep003.decision.pt", "a.ep003.pt"]
-    # files another process left behind (it died before pruning) go at the next process's first prune
-    for name in ("a.ep000.pt", "a.ep001.decision.pt"):
+    assert sorted(p.name for p in folder.iterdir()) == ["a.ep003.pt"]
+    # files another process left behind (it died before pruning; a version-2 store's decision files)
+    # go at the next process's first prune
+    for name in ("a.ep000.pt", "a.ep001.decision.pt", "a.ep004.decision.pt"):
         (folder / name).write_bytes(b"")
     store.close()
     again = Store(tmp_path)
     again.save_checkpoint(1, "cartpole", 1, "a", 4, {"k": 4})
     again.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=4)
-    assert sorted(p.name for p in folder.iterdir()) == ["a.ep004.pt"]
+    assert sorted(p.name for p in folder.iterdir()) == ["a.ep004.decision.pt", "a.ep004.pt"]
+
+
+def finished_episode(store: Store, session: int, condition: str, k: int) -> int:
+    ep = store.begin_episode(EpisodeKey(1, "cartpole", 1, condition, k), 7, False, session)
+    store.finish_episode(ep, episode_return=1.0, length=1, feedback_steps=0, terminated=False,
+                         participant_stopped=None, timing={}, evaluation=None)
+    return ep
+
+
+def test_a_decision_is_stored_with_the_participants_state_the_latest_per_condition(tmp_path: Path) -> None:
+    store, session = make_store(tmp_path)
+    for k in range(3):
+        store.record_decision(finished_episode(store, session, "a", k), stopped=k == 2,
+                              participant_state={"after": k})
+    store.record_decision(finished_episode(store, session, "b", 0), stopped=False, participant_state={"after": 9})
+    assert store.load_decision(1, "cartpole", 1, "a", 2) == {"go_on": False, "participant": {"after": 2}}
+    assert store.load_decision(1, "cartpole", 1, "a", 1) is None  # replaced by the next one
+    assert store.load_decision(1, "cartpole", 1, "b", 0) == {"go_on": True, "participant": {"after": 9}}
+    db = open_readonly(tmp_path)
+    assert db.execute("SELECT COUNT(*) FROM decisions").fetchone()[0] == 2
+    assert [r[0] for r in db.execute("SELECT participant_stopped FROM episodes ORDER BY id")] == [0, 0, 1, 0]
+    assert not any(store.checkpoint_dir(1, "cartpole", 1).glob("*decision*"))
+
+
+def test_a_version_2_stores_decision_file_is_still_read(tmp_path: Path) -> None:
+    store, session = make_store(tmp_path)
+    finished_episode(store, session, "a", 0)
+    path = store.legacy_decision_path(1, "cartpole", 1, "a", 0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"go_on": True, "participant": {"after": 0}}, path)
+    assert store.load_decision(1, "cartpole", 1, "a", 0) == {"go_on": True, "participant": {"after": 0}}
+    assert store.load_decision(1, "cartpole", 1, "a", 1) is None
 
 
 def _hold_lock(path: str, ready, release) -> None:
