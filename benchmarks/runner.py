@@ -14,8 +14,11 @@
    work varies by 5-10 % over minutes) falls on both;
 3. ratio runner / bare (bar: at most 1.05): the runner's sets plus what ``study simulate`` costs
    around them (its wall time with one worker less the time its sets took, from the store's
-   attempt times: start-up, checks, pool, finish), over the bare sets; also each whole CLI run
-   over the bare sets, measured minutes apart (not a bar). Database size per set; bar: the whole
+   attempt times: start-up, checks, pool, finish), over the bare sets plus what a process that
+   replays them bare needs before its first set (Python, the imports of the replay, the protocol:
+   a fresh interpreter's wall time, median of 3), so that both sides pay for starting a process;
+   also that ratio without the bare start, and each whole CLI run over the bare sets, measured
+   minutes apart (not bars). Database size per set; bar: the whole
    study in at most 150 s on 2 workers of the process pool;
 4. every run's stored data (every table without clock columns) equal to the first one's, the
    side-by-side store's too.
@@ -68,6 +71,25 @@ def simulate(protocol: Path, data_dir: Path, workers: int, executor: str = "proc
         subprocess.run(args + (["--address", head.address] if head else []), cwd=ROOT, env=env, check=True,
                        stdout=subprocess.DEVNULL)
         return time.perf_counter() - t0
+
+
+BARE_IMPORTS = ("from study import design; from study.participants import EpisodeSummary, StepView; "
+                "from study.protocol import load_protocol; from study.session import condition_info; "
+                "from study.simulation import simulated_participant; from tips.agents import make_agent; "
+                "from tips.dynamics import explore_once; from tips.rollout import Evaluator")
+
+
+def bare_start_seconds(protocol: Path, repeats: int = 3) -> float:
+    """Wall seconds a fresh interpreter takes to import what the bare replay uses and load the
+    protocol (median of ``repeats``): the bare side's share of starting a process."""
+    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1")
+    took = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", f"{BARE_IMPORTS}; load_protocol({str(protocol)!r})"], cwd=ROOT,
+                       env=env, check=True)
+        took.append(time.perf_counter() - t0)
+    return float(np.median(took))
 
 
 def bare_participant(protocol, pid: int, stored: dict[str, list[float]], task_name: str | None = None
@@ -173,11 +195,13 @@ def main() -> int:
     print()
     print(common.table(["run", "wall s", "ratio to bare", f"data equal to {label}"], rows))
     around = None
+    bare_start = bare_start_seconds(args.protocol)
     if ("process", 1) in timings:
         spans = set_seconds(base / "process-workers-1")
         around = timings[("process", 1)] - spans
         print(f"\nstudy simulate, process, 1 worker: its {n} sets took {spans:.1f} s of its "
-              f"{timings[('process', 1)]:.1f} s (start-up, checks, pool and finish: {around:.1f} s)")
+              f"{timings[('process', 1)]:.1f} s (start-up, checks, pool and finish: {around:.1f} s); "
+              f"a bare replay's process start (interpreter, imports, protocol): {bare_start:.1f} s")
     by_task = pd.DataFrame(per_set, columns=["task", "runner", "bare"]).groupby("task", sort=False).sum()
     side_rows = [[task, f"{r.runner:.1f}", f"{r.bare:.1f}", f"{r.runner / r.bare:.3f}"]
                  for task, r in by_task.iterrows()]
@@ -185,6 +209,8 @@ def main() -> int:
     if around is not None:
         side_rows.append(["all sets + study simulate around them", f"{runner_sets + around:.1f}", f"{bare:.1f}",
                           f"{(runner_sets + around) / bare:.3f}"])
+        side_rows.append(["the same, bare + its process start", f"{runner_sets + around:.1f}",
+                          f"{bare + bare_start:.1f}", f"**{(runner_sets + around) / (bare + bare_start):.3f}**"])
     print("\nside by side, set after set (runner: the pool job in this process, on one store):")
     print(common.table(["sets", "runner s", "bare s", "runner / bare"], side_rows))
     print(f"\n{n} sets, {steps} steps ({n_steps_db} stored), "
@@ -195,10 +221,10 @@ def main() -> int:
     bars += [common.Bar(f"{e} with {w} workers stores the same data as {label}", same[(e, w)])
              for e, w in timings if (e, w) != first_key]
     bars.append(common.Bar(f"the side-by-side runner stores the same data as {label}", same_side))
-    ratio = None if around is None else (runner_sets + around) / bare
+    ratio = None if around is None else (runner_sets + around) / (bare + bare_start)
     if around is not None:
-        bars.append(common.Bar(f"runner (its sets + study simulate around them) / bare = {ratio:.3f} <= {GOAL}",
-                               ratio <= GOAL))
+        bars.append(common.Bar(f"runner (its sets + study simulate around them) / bare (its sets + its process "
+                               f"start) = {ratio:.3f} <= {GOAL}", ratio <= GOAL))
     if ("process", 2) in timings:
         wall = timings[("process", 2)]
         bars.append(common.Bar(f"whole study on 2 workers (process pool) {wall:.0f} s <= {WALL_GOAL_S:.0f} s",
@@ -208,7 +234,8 @@ def main() -> int:
     common.write_json(args.out, {"protocol": str(args.protocol), "sets": n, "steps": steps,
                                  "simulate_seconds": {f"{e}-{w}": t for (e, w), t in timings.items()},
                                  "bare_seconds": bare, "runner_set_seconds": runner_sets,
-                                 "simulate_around_sets_seconds": around,
+                                 "simulate_around_sets_seconds": around, "bare_start_seconds": bare_start,
+                                 "ratio_without_bare_start": None if around is None else (runner_sets + around) / bare,
                                  "per_set": [{"task": t, "runner": r, "bare": b} for t, r, b in per_set],
                                  "ratio": ratio,
                                  "whole_run_ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
