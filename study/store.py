@@ -47,6 +47,7 @@ import fcntl
 import io
 import json
 import os
+import pickle
 import socket
 import sqlite3
 import tempfile
@@ -512,8 +513,10 @@ class Store:
                         ) -> None:
         """Whether the participant stopped after this (completed) episode; with ``participant_state``
         (their state after deciding), both in one transaction, the state replacing the condition's last."""
-        blob = None if participant_state is None else serialise_state(
-            {"go_on": not stopped, "participant": participant_state})
+        # plain pickle: a participant's state holds no tensors, and torch.save's per-object hook costs
+        # ten times as much for it (0.3 ms of a simulated teacher's 3 KB)
+        blob = None if participant_state is None else pickle.dumps(
+            {"go_on": not stopped, "participant": participant_state}, protocol=5)
         with self.transaction():
             self.db.execute("UPDATE episodes SET participant_stopped = ? WHERE id = ?", (int(stopped), episode_id))
             if blob is not None:
@@ -656,7 +659,7 @@ class Store:
                               "AND condition = ? AND episode = ?",
                               (participant, task, attempt, condition, episode)).fetchone()
         if row is not None:
-            return torch.load(io.BytesIO(row[0]), weights_only=False)
+            return pickle.loads(row[0])
         path = self.legacy_decision_path(participant, task, attempt, condition, episode)
         return torch.load(path, weights_only=False) if path.exists() else None
 

@@ -6,7 +6,6 @@ the same command then resumes, and every stored table must equal the uninterrupt
 
 from __future__ import annotations
 
-import io
 import os
 import pickle
 import signal
@@ -116,7 +115,7 @@ def test_a_version_2_store_killed_between_saving_and_storing_a_decision_resumes_
     key = db.execute("SELECT d.participant, d.task, d.attempt, d.condition, d.episode, d.state FROM decisions d "
                      "JOIN episodes e USING (participant, task, attempt, condition, episode) "
                      "ORDER BY e.id DESC LIMIT 1").fetchone()
-    decision = torch.load(io.BytesIO(key[5]), weights_only=False)
+    decision = pickle.loads(key[5])
     assert decision["go_on"]
     folder = data / db.execute("SELECT checkpoints FROM attempts").fetchone()[0]
     torch.save(decision | {"go_on": False}, folder / f"{key[3]}.ep{key[4]:03d}.decision.pt")
