@@ -18,7 +18,9 @@
    replays them bare needs before its first set (Python, the imports of the replay, the protocol:
    a fresh interpreter's wall time, median of 3), so that both sides pay for starting a process;
    also that ratio without the bare start, and each whole CLI run over the bare sets, measured
-   minutes apart (not bars). Database size per set; bar: the whole
+   minutes apart (not bars); and a 95 % interval of the bar's ratio over the sets (a paired
+   bootstrap within each task), which says how much of a difference from the bar the sets'
+   spread can explain. Database size per set; bar: the whole
    study in at most 150 s on 2 workers of the process pool;
 4. every run's stored data (every table without clock columns) equal to the first one's, the
    side-by-side store's too.
@@ -90,6 +92,22 @@ def bare_start_seconds(protocol: Path, repeats: int = 3) -> float:
                        env=env, check=True)
         took.append(time.perf_counter() - t0)
     return float(np.median(took))
+
+
+def ratio_interval(per_set: list[tuple[str, float, float]], runner_extra: float, bare_extra: float,
+                   resamples: int = 4000, seed: int = 0) -> tuple[float, float]:
+    """95 % interval of (runner sets + ``runner_extra``) / (bare sets + ``bare_extra``): sets resampled
+    with replacement within each task (the study's mix kept), paired (a set's runner and bare together)."""
+    runner = np.array([r for _, r, _ in per_set])
+    bare = np.array([b for _, _, b in per_set])
+    strata = [np.flatnonzero([t == task for t, _, _ in per_set]) for task in dict.fromkeys(t for t, _, _ in per_set)]
+    rng = np.random.default_rng(seed)
+    ratios = []
+    for _ in range(resamples):
+        pick = np.concatenate([rng.choice(members, size=len(members)) for members in strata])
+        ratios.append((runner[pick].sum() + runner_extra) / (bare[pick].sum() + bare_extra))
+    low, high = np.percentile(ratios, [2.5, 97.5])
+    return float(low), float(high)
 
 
 def bare_participant(protocol, pid: int, stored: dict[str, list[float]], task_name: str | None = None
@@ -213,6 +231,11 @@ def main() -> int:
                           f"{bare + bare_start:.1f}", f"**{(runner_sets + around) / (bare + bare_start):.3f}**"])
     print("\nside by side, set after set (runner: the pool job in this process, on one store):")
     print(common.table(["sets", "runner s", "bare s", "runner / bare"], side_rows))
+    interval = None
+    if around is not None:
+        interval = ratio_interval(per_set, around, bare_start)
+        print(f"the bar's ratio, 95 % interval over sets (paired, resampled within each task, 4000 times): "
+              f"{interval[0]:.3f}-{interval[1]:.3f}: how far the sets' spread alone can move it")
     print(f"\n{n} sets, {steps} steps ({n_steps_db} stored), "
           f"database {size / 1e6:.1f} MB ({size / n / 1e6:.2f} MB per set), "
           f"checkpoints kept {checkpoints / 1e6:.1f} MB")
@@ -237,7 +260,7 @@ def main() -> int:
                                  "simulate_around_sets_seconds": around, "bare_start_seconds": bare_start,
                                  "ratio_without_bare_start": None if around is None else (runner_sets + around) / bare,
                                  "per_set": [{"task": t, "runner": r, "bare": b} for t, r, b in per_set],
-                                 "ratio": ratio,
+                                 "ratio": ratio, "ratio_interval_95": interval,
                                  "whole_run_ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
                                  "db_bytes": size, "db_bytes_per_set": size / n,
                                  "checkpoint_bytes": checkpoints, "mismatches": mismatches,

@@ -55,17 +55,24 @@ def die_at(phase: str, protocol: Path) -> int:
             "condition_ended": 3}[phase]
 
 
+def run_killed(protocol: Path, data: Path, die_at_spec: str, **env: str) -> list[str]:
+    """Participant 1 through the real CLI into ``data``, SIGKILLed at ``die_at_spec`` (PHASE:N);
+    returns the command's arguments, to resume it with."""
+    args = ["run", "--participant", "1", "--simulated", "--protocol", str(protocol), "--data-dir", str(data)]
+    killed = subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, capture_output=True, text=True,
+                            timeout=600, env=dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1",
+                                                  STUDY_DIE_AT=die_at_spec, **env))
+    assert killed.returncode == -signal.SIGKILL, f"never reached {die_at_spec}:\n{killed.stderr}"
+    return args
+
+
 @pytest.mark.parametrize("phase", PHASES)
 def test_a_run_killed_at_any_phase_resumes_to_the_uninterrupted_data(
         clean: tuple[Path, Path], tmp_path: Path, phase: str) -> None:
     protocol, reference = clean
     data = tmp_path / "killed"
-    args = ["run", "--participant", "1", "--simulated", "--protocol", str(protocol), "--data-dir", str(data)]
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", STUDY_DIE_AT=f"{phase}:{die_at(phase, protocol)}",
-               STUDY_FLUSH_SECONDS="0.02")  # steps are flushed within CartPole's short episodes too
-    killed = subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
-                            text=True, timeout=600)
-    assert killed.returncode == -signal.SIGKILL, f"never reached {phase}:\n{killed.stderr}"
+    # steps are flushed within CartPole's short episodes too
+    args = run_killed(protocol, data, f"{phase}:{die_at(phase, protocol)}", STUDY_FLUSH_SECONDS="0.02")
     study(*args)
     assert_same_data(reference, data)
     db = sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True)
@@ -80,12 +87,7 @@ def test_a_run_resumes_from_checkpoints_written_in_torchs_zip_layout(
     """Checkpoints written before they were saved in torch's non-zip layout still resume."""
     protocol, reference = clean
     data = tmp_path / "zip"
-    args = ["run", "--participant", "1", "--simulated", "--protocol", str(protocol), "--data-dir", str(data)]
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1",
-               STUDY_DIE_AT=f"committed:{die_at('committed', protocol) + 1}")
-    killed = subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
-                            text=True, timeout=600)
-    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    args = run_killed(protocol, data, f"committed:{die_at('committed', protocol) + 1}")
     written = sorted((data / "checkpoints").rglob("*.pt"))
     assert written
     for path in written:
@@ -104,12 +106,7 @@ def test_a_version_2_store_killed_between_saving_and_storing_a_decision_resumes_
     instead of asking again (the file here says stop, where asking again would go on)."""
     protocol, _ = clean
     data = tmp_path / "v2"
-    args = ["run", "--participant", "1", "--simulated", "--protocol", str(protocol), "--data-dir", str(data)]
-    env = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1",
-               STUDY_DIE_AT=f"decision_stored:{die_at('decision_stored', protocol)}")
-    killed = subprocess.run([sys.executable, "-m", "study_cli", *args], cwd=ROOT, env=env, capture_output=True,
-                            text=True, timeout=600)
-    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    args = run_killed(protocol, data, f"decision_stored:{die_at('decision_stored', protocol)}")
     # the same moment as version 2 left it: the state in the decision file, the decision not stored
     db = sqlite3.connect(data / "study.db", isolation_level=None)
     key = db.execute("SELECT d.participant, d.task, d.attempt, d.condition, d.episode, d.state FROM decisions d "
