@@ -220,6 +220,7 @@ def main() -> int:
         print(f"\nstudy simulate, process, 1 worker: its {n} sets took {spans:.1f} s of its "
               f"{timings[('process', 1)]:.1f} s (start-up, checks, pool and finish: {around:.1f} s); "
               f"a bare replay's process start (interpreter, imports, protocol): {bare_start:.1f} s")
+    ratio = None if around is None else (runner_sets + around) / (bare + bare_start)
     by_task = pd.DataFrame(per_set, columns=["task", "runner", "bare"]).groupby("task", sort=False).sum()
     side_rows = [[task, f"{r.runner:.1f}", f"{r.bare:.1f}", f"{r.runner / r.bare:.3f}"]
                  for task, r in by_task.iterrows()]
@@ -228,7 +229,7 @@ def main() -> int:
         side_rows.append(["all sets + study simulate around them", f"{runner_sets + around:.1f}", f"{bare:.1f}",
                           f"{(runner_sets + around) / bare:.3f}"])
         side_rows.append(["the same, bare + its process start", f"{runner_sets + around:.1f}",
-                          f"{bare + bare_start:.1f}", f"**{(runner_sets + around) / (bare + bare_start):.3f}**"])
+                          f"{bare + bare_start:.1f}", f"**{ratio:.3f}**"])
     print("\nside by side, set after set (runner: the pool job in this process, on one store):")
     print(common.table(["sets", "runner s", "bare s", "runner / bare"], side_rows))
     interval = None
@@ -244,10 +245,9 @@ def main() -> int:
     bars += [common.Bar(f"{e} with {w} workers stores the same data as {label}", same[(e, w)])
              for e, w in timings if (e, w) != first_key]
     bars.append(common.Bar(f"the side-by-side runner stores the same data as {label}", same_side))
-    ratio = None if around is None else (runner_sets + around) / (bare + bare_start)
-    if around is not None:
+    if ratio is not None:
         bars.append(common.Bar(f"runner (its sets + study simulate around them) / bare (its sets + its process "
-                               f"start) = {ratio:.3f} <= {GOAL}", ratio <= GOAL))
+                               f"start) = {ratio:.4f} <= {GOAL}", ratio <= GOAL))
     if ("process", 2) in timings:
         wall = timings[("process", 2)]
         bars.append(common.Bar(f"whole study on 2 workers (process pool) {wall:.0f} s <= {WALL_GOAL_S:.0f} s",

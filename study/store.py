@@ -668,7 +668,7 @@ class Store:
         """Remove this condition's checkpoints older than ``keep_episode`` (derived state).
 
         The first prune of a condition in this process looks at every file of the condition (a run
-        that died may have left older ones, and a version-2 store decision files); later ones remove
+        that died may have left older ones, a version-2 store its decision files); later ones remove
         the checkpoints of the episodes in between.
         """
         folder = self.checkpoint_dir(participant, task, attempt)
