@@ -20,7 +20,6 @@ run killed between any two of its writes resumes to the data of an uninterrupted
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import subprocess
@@ -32,13 +31,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 import tips
 from study import design, faults
 from study.participants import ConditionInfo, EpisodeSummary, Participant, QuestionnaireSpec, StepView
 from study.protocol import Condition, Protocol, protocol_diff
-from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader, serialise_state
+from study.state_format import load_state, serialise_state
+from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader
 from study.tlx import validate_answers
 from tips.agents import make_agent
 from tips.dynamics import explore_once
@@ -212,7 +211,7 @@ class ParticipantRun:
         then the participant as they were after deciding to go on, if that decision was stored (returned);
         for k = 0 the prepared state ``initial``."""
         if k == 0:
-            state = torch.load(io.BytesIO(initial), weights_only=False)
+            state = load_state(initial)
             agent.load_state_dict(state["agent"])
             self.participant.load_state_dict(state["participant"])
             return None

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import io
 import json
 import os
 import pickle
@@ -61,9 +60,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import torch
 
 from study import faults
+from study.state_format import load_state, serialise_state
 
 SCHEMA_VERSION = 3
 DB_NAME = "study.db"
@@ -214,19 +213,6 @@ class ParticipantLock:
     def release(self) -> None:
         fcntl.flock(self._fd, fcntl.LOCK_UN)
         os.close(self._fd)
-
-
-def serialise_state(state: dict[str, Any]) -> bytes:
-    """``state`` as the bytes of a checkpoint file (read back by ``torch.load``).
-
-    Pickle protocol 5 writes the arrays (E, D) as raw bytes, a third the time of torch's default 2.
-    torch's older, non-zip layout: the zip layout pays a record per tensor, and a checkpoint holds
-    dozens of small ones (a 1.5 MB Reacher checkpoint: 2.8 ms to serialise as zip, 1.0 ms like this); both
-    layouts load the same way, so checkpoints written before still resume.
-    """
-    buffer = io.BytesIO()
-    torch.save(state, buffer, pickle_protocol=5, _use_new_zipfile_serialization=False)
-    return buffer.getvalue()
 
 
 def _write_atomic(path: Path, state: dict[str, Any]) -> Path:
@@ -644,7 +630,7 @@ class Store:
         path = self.checkpoint_path(participant, task, attempt, condition, episode)
         if not path.exists():
             raise StoreError(f"cannot resume: the checkpoint {path} after episode {episode + 1} is missing")
-        return torch.load(path, weights_only=False)
+        return load_state(path)
 
     def legacy_decision_path(self, participant: int, task: str, attempt: int, condition: str, episode: int
                              ) -> Path:
@@ -661,7 +647,7 @@ class Store:
         if row is not None:
             return pickle.loads(row[0])
         path = self.legacy_decision_path(participant, task, attempt, condition, episode)
-        return torch.load(path, weights_only=False) if path.exists() else None
+        return load_state(path) if path.exists() else None
 
     def prune_checkpoints(self, participant: int, task: str, attempt: int, condition: str,
                           keep_episode: int) -> None:

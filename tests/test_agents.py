@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pytest
 import torch
 
+from study.state_format import load_state, serialise_state
 from tips.agents import METHOD_NAMES, make_agent
 from tips.dynamics import explore_once, inverse_dynamics
 from tips.feedback import NO_FEEDBACK, Feedback
@@ -158,11 +157,9 @@ def test_checkpoint_round_trip_continues_bit_for_bit(method: str, name: str) -> 
         original.act(o, fb)
         original.observe(o)
     original.end_episode()
-    blob = io.BytesIO()
-    torch.save(original.state_dict(), blob)
-    blob.seek(0)
+    blob = serialise_state(original.state_dict())
     resumed = make_agent(method, task, seed=999)  # a different seed: everything must come from the file
-    resumed.load_state_dict(torch.load(blob, weights_only=False))
+    resumed.load_state_dict(load_state(blob))
     for o, fb in zip(obs[30:], fbs[30:], strict=True):
         a, b = original.act(o, fb), resumed.act(o, fb)
         np.testing.assert_array_equal(a, b)

@@ -26,6 +26,7 @@ from study.faults import PHASES
 from study.protocol import load_protocol
 from study.session import condition_info
 from study.simulation import simulated_participant
+from study.state_format import HEADER, load_state
 from study.store import SCHEMA_VERSION, StoreError
 from tips.dynamics import explore_once
 
@@ -82,19 +83,19 @@ def test_a_run_killed_at_any_phase_resumes_to_the_uninterrupted_data(
     assert db.execute("SELECT COUNT(*) FROM episodes WHERE status = 'running'").fetchone()[0] == 0
 
 
-def test_a_run_resumes_from_checkpoints_written_in_torchs_zip_layout(
-        clean: tuple[Path, Path], tmp_path: Path) -> None:
-    """Checkpoints written before they were saved in torch's non-zip layout still resume."""
+def test_a_run_resumes_from_checkpoints_written_by_torch_save(clean: tuple[Path, Path], tmp_path: Path) -> None:
+    """Checkpoints written before they had a format of their own (by torch.save, in its zip layout
+    and in its older one) still resume."""
     protocol, reference = clean
-    data = tmp_path / "zip"
+    data = tmp_path / "torch-saved"
     args = run_killed(protocol, data, f"committed:{die_at('committed', protocol) + 1}")
     written = sorted((data / "checkpoints").rglob("*.pt"))
-    assert written
-    for path in written:
-        assert not zipfile.is_zipfile(path)
-        state = torch.load(path, weights_only=False)
-        torch.save(state, path)  # torch's default: the zip layout
-        assert zipfile.is_zipfile(path)
+    assert len(written) >= 2
+    for i, path in enumerate(written):
+        assert path.read_bytes().startswith(HEADER)
+        state = load_state(path)
+        torch.save(state, path, _use_new_zipfile_serialization=i % 2 == 0)
+        assert zipfile.is_zipfile(path) == (i % 2 == 0)
     study(*args)
     assert_same_data(reference, data)
 
@@ -213,7 +214,7 @@ def test_the_conditions_that_explore_start_from_the_sets_one_exploration(clean: 
     kept = {}
     for cid in ("teleop_state", "tips"):
         (last,) = sorted((data / "checkpoints").rglob(f"{cid}.ep*[0-9].pt"))
-        kept[cid] = torch.load(last, weights_only=False)["agent"]["dynamics"]["experience"]["data"]["obs"]
+        kept[cid] = load_state(last)["agent"]["dynamics"]["experience"]["data"]["obs"]
         np.testing.assert_array_equal(kept[cid][:task.n_explore], explored)  # E starts with the shared exploration
         assert len(kept[cid]) > task.n_explore  # and goes on with the condition's own steps
     assert not np.array_equal(kept["teleop_state"][task.n_explore:], kept["tips"][task.n_explore:])
