@@ -630,7 +630,14 @@ class Store:
         path = self.checkpoint_path(participant, task, attempt, condition, episode)
         if not path.exists():
             raise StoreError(f"cannot resume: the checkpoint {path} after episode {episode + 1} is missing")
-        return load_state(path)
+        try:
+            return load_state(path)
+        except Exception as exc:  # a damaged file: pickle and torch raise many kinds
+            raise StoreError(
+                f"cannot resume: the checkpoint {path} after episode {episode + 1} cannot be read "
+                f"({type(exc).__name__}: {exc}); the stored episodes are kept: run the set again as a new "
+                "attempt (study run --participant N --task TASK --redo), or restore the file from a backup"
+            ) from None
 
     def legacy_decision_path(self, participant: int, task: str, attempt: int, condition: str, episode: int
                              ) -> Path:

@@ -90,6 +90,18 @@ def test_checkpoints_are_atomic_and_pruned(tmp_path: Path) -> None:
         store.load_checkpoint(1, "cartpole", 1, "a", 1)
 
 
+@pytest.mark.parametrize("damage", ["truncated", "garbage", "empty"])
+def test_a_damaged_checkpoint_is_one_error_naming_the_file(tmp_path: Path, damage: str) -> None:
+    store, _ = make_store(tmp_path)
+    path = store.save_checkpoint(1, "cartpole", 1, "a", 0, {"k": 0, "weights": torch.ones(100)})
+    content = path.read_bytes()
+    damaged = {"truncated": content[: len(content) // 2], "garbage": b"\x00not a checkpoint" * 20, "empty": b""}[damage]
+    path.write_bytes(damaged)
+    with pytest.raises(StoreError, match=r"a\.ep000\.pt after episode 1 cannot be read .*--redo"):
+        store.load_checkpoint(1, "cartpole", 1, "a", 0)
+    assert path.read_bytes() == damaged  # left as it was found
+
+
 def test_each_prune_removes_every_older_checkpoint(tmp_path: Path) -> None:
     store, _ = make_store(tmp_path)
     folder = store.checkpoint_dir(1, "cartpole", 1)
