@@ -3,8 +3,9 @@
 A checkpoint is a pickle (protocol 5) behind a short header, with every plain CPU tensor written as
 its numpy array and made a tensor again on load. ``torch.save`` calls a Python hook for every
 object it pickles (each int of a generator's state, each entry of a state dict), which made it
-2-4 ms for a 40 KB TIPS checkpoint against 0.4 ms like this (and 2.3 ms against 0.4 ms to read). Files without the header are read
-with ``torch.load``: checkpoints written before (by ``torch.save``, zip or legacy layout) still resume.
+2-4 ms for a 40 KB TIPS checkpoint against 0.4 ms like this (and 2.3 ms against 0.4 ms to read).
+Files without the header are read with ``torch.load``: checkpoints written before (by ``torch.save``,
+zip or legacy layout) still resume.
 """
 
 from __future__ import annotations
