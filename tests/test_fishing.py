@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 import yaml
 from helpers import study
 
@@ -228,6 +229,21 @@ def test_the_fdm_models_the_joint_angles_and_keeps_the_rest_of_the_state() -> No
     assert agent.dynamics.state_scale().shape == (12,)
     with pytest.raises(ValueError, match="fdm_state"):
         get_task("fishing", fdm_state=[0, 0])
+
+
+def test_the_policies_see_the_exploration_states_standardised() -> None:
+    """The task's fixed input centre and scale still standardise the states an exploration (of a seed they
+    were not taken from) visits, and every policy of the task goes through them."""
+    task = get_task("fishing", n_explore=2000, fdm_epochs=0)
+    agent = make_agent("tips", task, seed=7)
+    agent.prepare(task.make_env())
+    obs = agent.dynamics.experience.all()["obs"]
+    seen = agent.learner.net.inputs(torch.as_tensor(obs)).numpy()
+    assert np.abs(seen.mean(0)).max() < 0.35, seen.mean(0)
+    assert np.all((seen.std(0) > 0.6) & (seen.std(0) < 1.6)), seen.std(0)
+    assert np.abs(obs.std(0)).max() / np.abs(obs.std(0)).min() > 5  # raw, the dimensions differ tenfold
+    raw = make_agent("tips", get_task("reacher"), seed=7).learner.net
+    np.testing.assert_array_equal(raw.inputs(torch.as_tensor(obs[:5, :10])).numpy(), obs[:5, :10])
 
 
 def test_the_browser_drawing_uses_the_models_numbers() -> None:

@@ -149,6 +149,19 @@ def test_bad_values_name_the_field(field: str, value: object) -> None:
         get_task("reacher", **{field: value})
 
 
+@pytest.mark.parametrize(
+    ("overrides", "field", "says"),
+    [({"policy_obs_scale": None}, "policy_obs_scale", "both or neither"),
+     ({"policy_obs_centre": None}, "policy_obs_centre", "both or neither"),
+     ({"policy_obs_scale": [1.0] * 3}, "policy_obs_scale", "one per state dimension"),
+     ({"policy_obs_centre": [0.0] * 13}, "policy_obs_centre", "one per state dimension"),
+     ({"policy_obs_scale": [1.0] * 11 + [0.0]}, "policy_obs_scale", "greater than 0")],
+)
+def test_policy_input_scaling_is_checked_at_its_field(overrides: dict, field: str, says: str) -> None:
+    with pytest.raises(TaskConfigError, match=f"(?s){field}.*{says}"):
+        get_task("fishing", **overrides)
+
+
 def test_wrong_types_are_refused() -> None:
     with pytest.raises(TaskConfigError, match="n_explore"):
         get_task("cartpole", n_explore="many")

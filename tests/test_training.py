@@ -13,6 +13,8 @@ from torch import nn
 from tips.models import ContinuousPolicy, DiscretePolicy, ForwardModel, mlp
 from tips.training import AdamStep, mlp_forward, mlp_gradients
 
+SCALING = ((0.5, -1.0, 0.0, 2.0, 0.1, -0.3), (0.2, 3.0, 1.0, 0.5, 10.0, 1.5))  # a policy's input centre, scale
+
 
 def _models(kind: str) -> tuple[nn.Module, nn.Module]:
     def make() -> nn.Module:
@@ -21,9 +23,10 @@ def _models(kind: str) -> tuple[nn.Module, nn.Module]:
             model = ForwardModel(6, 2, (16, 16))
             model.fit_normaliser(torch.randn(500, 8) * 3 + 1, torch.randn(500, 6) * 0.01)
             return model
-        if kind == "discrete":
-            return DiscretePolicy(6, 2, (16, 16))
-        return ContinuousPolicy(6, 2, (32, 32), np.array([-0.5, -1.0]), np.array([0.5, 1.0]))
+        scaling = SCALING if kind.endswith("scaled") else (None, None)
+        if kind.startswith("discrete"):
+            return DiscretePolicy(6, 2, (16, 16), *scaling)
+        return ContinuousPolicy(6, 2, (32, 32), np.array([-0.5, -1.0]), np.array([0.5, 1.0]), *scaling)
 
     return make(), make()
 
@@ -32,14 +35,14 @@ def _batch(kind: str, rng: np.random.Generator, n: int) -> tuple[torch.Tensor, t
     x = torch.as_tensor(rng.normal(size=(n, 8 if kind == "fdm" else 6)), dtype=torch.float32)
     if kind == "fdm":
         y = torch.as_tensor(rng.normal(scale=0.01, size=(n, 6)), dtype=torch.float32)
-    elif kind == "discrete":
+    elif kind.startswith("discrete"):
         y = torch.as_tensor(rng.integers(0, 2, size=n), dtype=torch.float32)
     else:
         y = torch.as_tensor(rng.uniform(-0.5, 0.5, size=(n, 2)), dtype=torch.float32)
     return x, y
 
 
-@pytest.mark.parametrize("kind", ["fdm", "discrete", "continuous"])
+@pytest.mark.parametrize("kind", ["fdm", "discrete", "continuous", "discrete-scaled", "continuous-scaled"])
 @pytest.mark.parametrize("by_hand", [True, False], ids=["hand-gradients", "autograd"])
 def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str, by_hand: bool) -> None:
     reference, lean = _models(kind)
@@ -115,3 +118,23 @@ def test_mlp_forward_equals_the_module_call() -> None:
     net = mlp(5, (16, 16), 3)
     x = torch.randn(64, 5)
     assert torch.equal(mlp_forward(net, x), net(x))
+
+
+@pytest.mark.parametrize("kind", ["discrete", "continuous"])
+def test_a_policy_with_input_scaling_is_the_same_network_on_the_scaled_state(kind: str) -> None:
+    """``(obs - centre) / scale`` goes into the network, in acting, the loss and the gradients alike, and
+    the fixed scaling is not part of the state dict (a checkpoint has the same entries either way)."""
+    plain, _ = _models(kind)
+    scaled, _ = _models(f"{kind}-scaled")
+    x, y = _batch(kind, np.random.default_rng(2), 64)
+    centre, scale = (torch.tensor(v, dtype=torch.float32) for v in SCALING)
+    x_scaled = (x - centre) / scale
+    assert torch.equal(scaled(x), plain(x_scaled))
+    assert torch.equal(scaled.act(x), plain.act(x_scaled))
+    assert not torch.equal(scaled(x), plain(x))  # the scaling does change what the network sees
+    assert torch.equal(scaled.loss(x, y), plain.loss(x_scaled, y))
+    for a, b in zip(scaled.gradients(x, y)[1], plain.gradients(x_scaled, y)[1], strict=True):
+        assert torch.equal(a, b)
+    assert scaled.state_dict().keys() == plain.state_dict().keys()
+    with pytest.raises(ValueError, match="centre needs a scale"):
+        DiscretePolicy(6, 2, (16, 16), SCALING[0], None)

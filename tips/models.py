@@ -4,6 +4,9 @@ The forward dynamics model predicts the *change* of state, with inputs and outpu
 statistics of the exploration data: a one-step change is tiny next to the state itself
 (CartPole's actions move the pole tip by about +-0.002 per step), and an absolute model gets its
 sign wrong far more often. `ForwardModel.predict` returns the absolute next state.
+
+The policies see the raw state, or the state standardised by a fixed centre and scale of the task's
+(`ScaledInputs`) where its dimensions differ by an order of magnitude (fishing).
 """
 
 from __future__ import annotations
@@ -85,33 +88,53 @@ class ForwardModel(nn.Module):
         return obs + self.normalised_delta(inputs) * self.out_std + self.out_mean
 
 
-class DiscretePolicy(nn.Module):
+class ScaledInputs(nn.Module):
+    """A policy's input standardisation, ``(obs - centre) / scale``, or the raw state when neither is given.
+
+    The two are the task's (`Task.policy_obs_centre`, `Task.policy_obs_scale`), fixed and not learned: plain
+    tensors outside the state dict, so a checkpoint holds the same entries with and without them.
+    """
+
+    def __init__(self, centre: Sequence[float] | None, scale: Sequence[float] | None) -> None:
+        super().__init__()
+        if (centre is None) != (scale is None):
+            raise ValueError("an input centre needs a scale and a scale a centre")
+        self._centre = None if centre is None else torch.tensor(centre, dtype=torch.float32)
+        self._scale = None if scale is None else torch.tensor(scale, dtype=torch.float32)
+
+    def inputs(self, obs: torch.Tensor) -> torch.Tensor:
+        """The state as the network sees it."""
+        return obs if self._centre is None else (obs - self._centre) / self._scale
+
+
+class DiscretePolicy(ScaledInputs):
     """Logits over the actions; the action is the argmax (noise-free)."""
 
-    def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int]) -> None:
-        super().__init__()
+    def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int],
+                 obs_centre: Sequence[float] | None = None, obs_scale: Sequence[float] | None = None) -> None:
+        super().__init__(obs_centre, obs_scale)
         self.net = mlp(obs_dim, hidden, n_actions)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return mlp_forward(self.net, obs)
+        return mlp_forward(self.net, self.inputs(obs))
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
-        return mlp_forward(self.net, obs).argmax(-1)
+        return self.forward(obs).argmax(-1)
 
     def loss(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        return nn.functional.cross_entropy(mlp_forward(self.net, obs), actions.long())
+        return nn.functional.cross_entropy(self.forward(obs), actions.long())
 
     def gradients(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """`loss` and its gradients per parameter, as autograd gives them (`tips.training.mlp_gradients`)."""
-        return mlp_gradients(self.net, obs, "cross_entropy", actions)
+        return mlp_gradients(self.net, self.inputs(obs), "cross_entropy", actions)
 
 
-class ContinuousPolicy(nn.Module):
+class ContinuousPolicy(ScaledInputs):
     """Deterministic action squashed into the action bounds by tanh; trained with MSE."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int],
-                 low: np.ndarray, high: np.ndarray) -> None:
-        super().__init__()
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], low: np.ndarray, high: np.ndarray,
+                 obs_centre: Sequence[float] | None = None, obs_scale: Sequence[float] | None = None) -> None:
+        super().__init__(obs_centre, obs_scale)
         self.net = mlp(obs_dim, hidden, act_dim)
         low_t = torch.as_tensor(low, dtype=torch.float32)
         high_t = torch.as_tensor(high, dtype=torch.float32)
@@ -119,7 +142,7 @@ class ContinuousPolicy(nn.Module):
         self.register_buffer("half_range", (high_t - low_t) / 2)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.centre + self.half_range * torch.tanh(mlp_forward(self.net, obs))
+        return self.centre + self.half_range * torch.tanh(mlp_forward(self.net, self.inputs(obs)))
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
         return self.forward(obs)
@@ -129,4 +152,4 @@ class ContinuousPolicy(nn.Module):
 
     def gradients(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """`loss` and its gradients per parameter, as autograd gives them (`tips.training.mlp_gradients`)."""
-        return mlp_gradients(self.net, obs, "tanh_mse", actions, self.centre, self.half_range)
+        return mlp_gradients(self.net, self.inputs(obs), "tanh_mse", actions, self.centre, self.half_range)

@@ -233,6 +233,11 @@ class Task:
     # state dimensions the FDM models (None: all; the rest are predicted unchanged)
     fdm_state: Annotated[tuple[Annotated[int, Field(ge=0, le=999)], ...], Listed,
                          Field(min_length=1, max_length=1000)] | None = None
+    # what the policies subtract from each state dimension and divide it by (None: the raw state); ours, for
+    # a state whose dimensions differ by an order of magnitude (fishing: ball speeds against flange positions)
+    policy_obs_centre: Annotated[tuple[Bounded, ...], Listed, Field(min_length=1, max_length=1000)] | None = None
+    policy_obs_scale: Annotated[tuple[Annotated[float, Field(gt=0, le=1e9)], ...], Listed,
+                                Field(min_length=1, max_length=1000)] | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Task:
@@ -327,6 +332,14 @@ def _inconsistencies(task: Task) -> list[tuple[tuple[Any, ...], str]]:
                                        or any(i >= task.obs_dim for i in task.fdm_state)):
         out.append((("fdm_state",), f"{list(task.fdm_state)!r} is not allowed; expected distinct state "
                                     f"dimensions 0..{task.obs_dim - 1}, or null (all)"))
+    if (task.policy_obs_centre is None) != (task.policy_obs_scale is None):
+        missing = "policy_obs_scale" if task.policy_obs_scale is None else "policy_obs_centre"
+        out.append(((missing,), "policy_obs_centre and policy_obs_scale go together; expected both or neither"))
+    for name in ("policy_obs_centre", "policy_obs_scale"):
+        values = getattr(task, name)
+        if values is not None and len(values) != task.obs_dim:
+            out.append(((name,), f"{len(values)} numbers are not allowed; expected one per state dimension "
+                                 f"({task.obs_dim}), or null"))
     if task.teleop_idle == "fixed" and len(task.teleop_idle_action) != task.action_dim:
         out.append((("teleop_idle_action",), f"'fixed' idle needs {task.action_dim} values, one per action "
                                              f"dimension; got {len(task.teleop_idle_action)}"))
@@ -502,6 +515,10 @@ FISHING = Task(
     fdm_epochs=100,  # 30 passes leave a one-step flange error of ~1 cm; 100: ~5 mm (0.1 e)
     fdm_state=(0, 1, 2),  # the joint angles: an FDM "in the joint-angle space"
     tie_tolerance=0.1,  # costs within 5 mm are ties: the least joint motion among them
+    # mean and sd of the exploration phase's states (seeds 0-2, rounded), so that ball speeds (sd ~2 m/s) do not
+    # drown flange positions (sd ~0.2 m) in the policy's inputs; benchmarks.fishing_labels measures the effect
+    policy_obs_centre=(0.47, 0.75, 0.78, 0.0, 0.0, 0.0, 0.59, 0.60, 0.0, 0.0, 0.59, 0.75),
+    policy_obs_scale=(0.36, 0.48, 0.52, 1.25, 1.47, 1.56, 0.22, 0.31, 1.8, 2.0, 0.17, 0.25),
     goal="Swing the ball on its thread into the cup and let it come to rest there.",
     failure="the round ended",
 )

@@ -1,4 +1,4 @@
-"""What the agents share: seeding, the policy learner with its demonstration buffer D, step info."""
+"""What the agents share: seeding, the policy network and its learner with the demonstration buffer D, step info."""
 
 from __future__ import annotations
 
@@ -29,6 +29,17 @@ def agent_seeds(seed: int, n: int) -> list[int]:
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(n)]
 
 
+def policy_network(task: Task, seed: int) -> DiscretePolicy | ContinuousPolicy:
+    """A freshly initialised policy network for ``task`` (layers, action bounds, input scaling), seeded."""
+    with seeded(seed):
+        if task.discrete:
+            return DiscretePolicy(task.obs_dim, task.action_dim, task.policy_layers,
+                                  task.policy_obs_centre, task.policy_obs_scale)
+        low, high = task.action_bounds()
+        return ContinuousPolicy(task.obs_dim, task.action_dim, task.policy_layers, low, high,
+                                task.policy_obs_centre, task.policy_obs_scale)
+
+
 def as_obs(obs: np.ndarray) -> torch.Tensor:
     return torch.as_tensor(np.asarray(obs, dtype=np.float32))
 
@@ -43,12 +54,7 @@ class PolicyLearner:
     def __init__(self, task: Task, seed: int, rng: np.random.Generator) -> None:
         self.task = task
         self.rng = rng
-        with seeded(seed):
-            if task.discrete:
-                self.net: torch.nn.Module = DiscretePolicy(task.obs_dim, task.action_dim, task.policy_layers)
-            else:
-                low, high = task.action_bounds()
-                self.net = ContinuousPolicy(task.obs_dim, task.action_dim, task.policy_layers, low, high)
+        self.net = policy_network(task, seed)
         self.optimiser = torch.optim.Adam(self.net.parameters(), lr=task.policy_lr)
         self._adam = AdamStep(self.optimiser)
         self.demos = ArrayBuffer({"obs": (task.obs_dim,), "action": task.action_shape},

@@ -21,8 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from tips.agents.base import agent_seeds
-from tips.models import ContinuousPolicy, DiscretePolicy, seeded
+from tips.agents.base import agent_seeds, policy_network
 from tips.tasks import Task
 
 
@@ -37,13 +36,7 @@ class BCPolicy:
     @classmethod
     def untrained(cls, task: Task, seed: int = 0) -> BCPolicy:
         """A freshly initialised policy network for ``task`` (for `load_state_dict`)."""
-        with seeded(seed):
-            if task.discrete:
-                net: torch.nn.Module = DiscretePolicy(task.obs_dim, task.action_dim, task.policy_layers)
-            else:
-                low, high = task.action_bounds()
-                net = ContinuousPolicy(task.obs_dim, task.action_dim, task.policy_layers, low, high)
-        return cls(task, net)
+        return cls(task, policy_network(task, seed))
 
     @torch.no_grad()
     def policy(self, obs: np.ndarray) -> np.ndarray:
