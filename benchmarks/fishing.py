@@ -23,7 +23,8 @@ exploration phase and before the first episode ("ep 0").
 
 Bar: at least 5 of 8 seeds land the ball in >= 50 % of the evaluation rollouts after episode 90. The
 script exits 1 when the bar fails, 2 when the run was too short to judge it (fewer than 90 episodes or
-8 seeds: "partial").
+8 seeds: "partial"). Beside it, not judged: the same count after each episode of the run's second half,
+since the landed shares jump from one episode to the next and one episode's count can pass or fail by luck.
 
     python -m benchmarks.fishing [--seeds 8] [--episodes 100] [--rollouts 10] [--workers 2]
                                  [--speed-steps 3000] [--skip-speed] [--skip-learning] [--out PATH]
@@ -258,6 +259,19 @@ def bar(runs: list[dict[str, Any]], episodes: int) -> tuple[str, common.Bar]:
     return ("PASS" if met else "FAIL"), common.Bar(text, met)
 
 
+def bar_by_episode(runs: list[dict[str, Any]], episodes: int) -> dict[str, Any]:
+    """The bar's count (seeds landing >= BAR_SHARE) after each of the last half of the episodes: how much of
+    a pass or fail after episode BAR_EPISODE is that episode's luck. Shown beside the bar, not judged."""
+    first = episodes // 2 + 1
+    counts = [sum(r["episodes"][k - 1]["landed"] >= BAR_SHARE for r in runs) for k in range(first, episodes + 1)]
+    need = BAR_SEEDS * len(runs) / BAR_OF
+    return {"episodes": [first, episodes], "counts": counts, "min": min(counts), "median": float(np.median(counts)),
+            "max": max(counts), "episodes_meeting": sum(c >= need for c in counts),
+            "line": (f"the same count after each of episodes {first}-{episodes} (not a bar): min {min(counts)}, "
+                     f"median {np.median(counts):g}, max {max(counts)}; {BAR_SEEDS}/{BAR_OF} or more after "
+                     f"{sum(c >= need for c in counts)} of {len(counts)} episodes")}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=8)
@@ -317,14 +331,17 @@ def main() -> int:
         print(common.table(curve_headers, curve_rows))
         print("* carried forward: the teacher had stopped; the run's last evaluation is repeated")
         print(f"total {time.perf_counter() - t0:.0f} s with {args.workers} workers")
+        around = bar_by_episode(runs, args.episodes)
         if verdict == "PARTIAL":
             print(the_bar.text)
             status = 2
         else:
             status = common.exit_code([the_bar])
+        print(around["line"])
         payload |= {"teacher": teacher, "task_overrides": overrides,
                     "eval_seeds": [EVAL_SEED_BASE + k for k in range(args.rollouts)],
                     "bar": {"verdict": verdict, "line": str(the_bar), "partial": verdict == "PARTIAL"},
+                    "bar_by_episode": around,
                     "tables": {"seeds": {"headers": headers, "rows": rows},
                                "curve": {"headers": curve_headers, "rows": curve_rows}},
                     "runs": runs}

@@ -16,6 +16,7 @@ import yaml
 from helpers import study
 
 from analysis.fishing import REFERENCE_ENV, figure_specs, fishing_runs, load_reference
+from benchmarks.fishing import bar, bar_by_episode
 from benchmarks.fishing_labels import SOURCES, clone_run, labeler
 from study.protocol import load_protocol
 from study.tables import load_tables
@@ -416,3 +417,18 @@ def test_the_label_diagnostic_labels_what_each_rule_says() -> None:
     assert labels["tips_hold"](moving) is not None and labels["tips_corrections"](moving) is None
     run = clone_run(("tips_all", 0, 2, 1, 5, 0.3, 1, {"n_explore": 300, "fdm_epochs": 2, "n_action_samples": 50}))
     assert [(h["iteration"], h["labels"]) for h in run["history"]] == [(0, task.max_steps), (1, 2 * task.max_steps)]
+
+
+def test_the_benchmark_shows_how_much_of_its_bar_is_one_episodes_luck() -> None:
+    """The bar reads one episode; beside it, the same count after every episode of the second half."""
+    rng = np.random.default_rng(0)
+    landed = rng.choice([0.0, 0.3, 0.6, 0.9], size=(8, 100))
+    landed[:, 89] = [0.6] * 5 + [0.0] * 3  # exactly 5 of 8 after episode 90
+    runs = [{"episodes": [{"landed": float(x), "carried": False} for x in row]} for row in landed]
+    verdict, _ = bar(runs, 100)
+    around = bar_by_episode(runs, 100)
+    expected = [int((landed[:, k] >= 0.5).sum()) for k in range(50, 100)]
+    assert verdict == "PASS" and around["counts"] == expected and around["counts"][39] == 5
+    assert around["episodes"] == [51, 100] and around["min"] == min(expected) and around["max"] == max(expected)
+    assert around["episodes_meeting"] == sum(c >= 5 for c in expected) < 50
+    assert f"after {around['episodes_meeting']} of 50 episodes" in around["line"]
