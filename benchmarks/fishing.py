@@ -264,12 +264,12 @@ def bar_by_episode(runs: list[dict[str, Any]], episodes: int) -> dict[str, Any]:
     a pass or fail after episode BAR_EPISODE is that episode's luck. Shown beside the bar, not judged."""
     first = episodes // 2 + 1
     counts = [sum(r["episodes"][k - 1]["landed"] >= BAR_SHARE for r in runs) for k in range(first, episodes + 1)]
-    need = BAR_SEEDS * len(runs) / BAR_OF
+    meeting = sum(c >= BAR_SEEDS * len(runs) / BAR_OF for c in counts)
     return {"episodes": [first, episodes], "counts": counts, "min": min(counts), "median": float(np.median(counts)),
-            "max": max(counts), "episodes_meeting": sum(c >= need for c in counts),
+            "max": max(counts), "episodes_meeting": meeting,
             "line": (f"the same count after each of episodes {first}-{episodes} (not a bar): min {min(counts)}, "
                      f"median {np.median(counts):g}, max {max(counts)}; {BAR_SEEDS}/{BAR_OF} or more after "
-                     f"{sum(c >= need for c in counts)} of {len(counts)} episodes")}
+                     f"{meeting} of {len(counts)} episodes")}
 
 
 def main() -> int:
