@@ -8,7 +8,9 @@ restricts the sets, and the tables then say the run was reduced), and prints:
 
 1. every fit target: people mean ± sd (n) beside simulated mean ± sd (n), whole runs; the bar: the
    simulated mean within one people's sd of theirs and the simulated sd within a factor of 2 of
-   theirs (both with the target's sd floor, `analysis.calibration.targets.SD_FLOOR`);
+   theirs (both with the target's sd floor, `analysis.calibration.targets.SD_FLOOR`); beside each target
+   the chance that an exactly right model passes it with this many people and simulated sets, and per kind
+   of target that model's expected number of passes (`analysis.calibration.ceiling`; not a bar);
 2. the held-out predictions as they come, beside the people's (never fitted): final TIPS / D-COACH
    evaluations with the t interval of the mean, TIPS better than D-COACH, learning curves (a set
    that stopped earlier keeps its last evaluation: "n carried"), BC;
@@ -27,6 +29,9 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from benchmarks import common
 
@@ -61,6 +66,23 @@ def with_profile(protocol: Path, profile: Path, directory: Path) -> Path:
     return path
 
 
+def ceiling_summary(fits: Any, exact: Any) -> list[dict[str, Any]]:
+    """Per kind of target and over all: targets, passes of the checked profile, an exact model's expected
+    passes (both sources), the 90 % range of its count and its chance of passing every one."""
+    from analysis.calibration import ceiling
+
+    merged = fits.merge(exact[["task", "target", "kind", *ceiling.SOURCES]], on=["task", "target"], how="left")
+    merged["kind"] = merged["target"].str.split("/").str[0]
+    out = []
+    for kind, g in [*merged.groupby("kind", sort=True), ("all", merged)]:
+        probs = g["resampled"].fillna(0.0).to_numpy()
+        low, high = ceiling.count_range(probs)
+        out.append({"kind": kind, "targets": len(g), "passed": int(g["passes"].sum()),
+                    "resampled": float(probs.sum()), "normal": float(g["normal"].fillna(0.0).sum()),
+                    "low": low, "high": high, "p_all": float(np.prod(probs))})
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
@@ -74,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "calibration.json")
     args = parser.parse_args(argv)
 
+    from analysis.calibration import ceiling, targets
     from analysis.calibration.compare import cell, fit_targets, held_out
     from analysis.load import load_study
     from study.importers.tips2020 import import_tips2020
@@ -97,17 +120,32 @@ def main(argv: list[str] | None = None) -> int:
         done = simulated.attempts.loc[simulated.attempts["status"] == "completed"]
         chosen = {int(p) for p in done["participant"] if int(p) in set(ids)}
         fits = fit_targets(people, simulated, chosen)
+        people_values = targets.per_set(*targets.people_episodes(people))
         held = held_out(people, simulated, chosen)
         reduced = reduced or len(chosen) < len(protocol.participant_ids())
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
     print(f"## Fit targets: people (P1-P5) vs simulated ({scope}, calibrated profile)\n")
+    exact = ceiling.ceiling_table(people_values, {(r.task, r.target): int(r.n_sim) for r in fits.itertuples()
+                                                  if r.n_sim == r.n_sim and r.n_sim >= 1})
+    p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     rows = [(r.task, r.target, cell(r.mean_people, r.sd_people, int(r.n_people)),
              cell(r.mean_sim, r.sd_sim, int(r.n_sim) if r.n_sim == r.n_sim else 0),
-             f"{r.z_mean:+.2f}", f"{r.z_sd:+.2f}", "pass" if r.passes else "FAIL") for r in fits.itertuples()]
+             f"{r.z_mean:+.2f}", f"{r.z_sd:+.2f}", "pass" if r.passes else "FAIL",
+             f"{p_exact[(r.task, r.target)]:.2f}" if (r.task, r.target) in p_exact else "-")
+            for r in fits.itertuples()]
     print(common.table(["task", "target", "people mean ± sd (n)", "simulated mean ± sd (n)", "z mean", "log2 sd ratio",
-                        "bar"], rows))
+                        "bar", "an exact model passes (p)"], rows))
+    summary = ceiling_summary(fits, exact)
+    print("\n## What the bar can show with this many people\n")
+    print("An exactly right model - its sets drawn from the people's own distribution, here their values resampled\n"
+          "(or a normal with their mean and sd) - still fails targets: both sides are small samples. Expected passes\n"
+          "(sum of per-target probabilities, 4000 draws each) and the 90 % range of the count (targets independent):\n")
+    print(common.table(["kind of target", "targets", "this profile passes", "exact model, resampled: expected [90 % range]",
+                        "exact model, normal: expected", "P(exact model passes all)"],
+                       [(s["kind"], s["targets"], s["passed"], f"{s['resampled']:.1f} [{s['low']}, {s['high']}]",
+                         f"{s['normal']:.1f}", f"{s['p_all']:.1e}") for s in summary]))
     print("\n## Held-out predictions (never fitted), as they come\n")
     print("Final: normalised policy evaluation after the last episode, mean ± sd (n) [t interval of the mean, 95 %].")
     wide = held.pivot_table(index=["task", "measure"], columns="who", values=["mean", "sd", "n", "low", "high",
@@ -163,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         "protocol": str(args.protocol.name), "participants": args.participants, "reduced": reduced,
         "simulate_seconds": simulate_seconds, "fit_targets": json.loads(fits.to_json(orient="records")),
         "held_out": json.loads(held.to_json(orient="records")), "fit": fit_record,
+        "exact_model": json.loads(exact.to_json(orient="records")), "exact_model_summary": summary,
         "bars": [{"text": b.text, "met": b.met} for b in bars], "time": time.strftime("%Y-%m-%d %H:%M")})
     return common.exit_code(bars)
 
