@@ -184,6 +184,9 @@ def test_the_calibration_section_puts_each_target_beside_the_people_and_draws_ea
     sec, figures = section(people, people, tmp_path)  # the same sets on both sides: every bar passes
     targets_table = next(t for t in sec.tables if t.id == "calibration_targets").frame
     assert len(targets_table) and set(targets_table["bar"]) == {"pass"}
+    assert targets_table["exact"].between(0, 1).all() and targets_table["exact"].min() < 1  # few people: some fail
+    said = next(p for p in sec.paragraphs if "expected to pass" in p)
+    assert f"expected to pass {targets_table['exact'].sum():.1f} of {len(targets_table)}" in said
     assert {"teleop_return/teleop_action", "episodes/tips", "feedback_run/dcoach"} <= set(targets_table["target"])
     held = next(t for t in sec.tables if t.id == "calibration_held_out").frame
     assert {"tips final", "dcoach final"} <= set(held["measure"])

@@ -88,3 +88,10 @@ def count_range(probabilities: Sequence[float], level: float = 0.9) -> tuple[int
     cdf = np.cumsum(count_distribution(probabilities))
     tail = (1.0 - level) / 2.0
     return int(np.searchsorted(cdf, tail)), int(np.searchsorted(cdf, 1.0 - tail))
+
+
+def for_comparison(fits: pd.DataFrame, people_values: pd.DataFrame, draws: int = 4000, seed: int = 0
+                   ) -> pd.DataFrame:
+    """`ceiling_table` for the targets of a `targets.comparison_table` (``fits``), with its simulated n."""
+    n_sim = {(r.task, r.target): int(r.n_sim) for r in fits.itertuples() if r.n_sim == r.n_sim and r.n_sim >= 1}
+    return ceiling_table(people_values, n_sim, draws, seed)

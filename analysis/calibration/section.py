@@ -1,8 +1,9 @@
 """The report's calibration section: a simulated study of a calibrated profile held against the people.
 
 Per fit target the people's mean ± sd beside the simulated one (a figure per task and a table with
-the bar), the held-out predictions beside the people's outcomes with their t intervals, and the
-fit's losses, budget and seed as the profile records them (``simulated.calibration``).
+the bar and the chance that an exactly right model passes it, `ceiling`), the held-out predictions
+beside the people's outcomes with their t intervals, and the fit's losses, budget and seed as the
+profile records them (``simulated.calibration``).
 """
 
 from __future__ import annotations
@@ -16,11 +17,13 @@ import pandas as pd
 from markupsafe import Markup
 from matplotlib.figure import Figure
 
+from analysis.calibration import ceiling, targets
 from analysis.calibration.compare import INTERVAL, cell, fit_targets, held_out
 from analysis.sections import ReportSection, SectionTable
 
 matplotlib.use("Agg")
 
+REPORT_DRAWS = 2000  # per target: the probabilities' Monte-Carlo sd is at most 0.011
 KIND_TITLES = {"teleop_return": "Teleoperation return (normalised)", "feedback_first": "Feedback rate, first episodes",
                "feedback_run": "Feedback rate, whole run", "episodes": "Episodes taught", "tlx": "NASA-TLX (0-10)"}
 
@@ -51,6 +54,8 @@ def section(people: Any, simulated: Any, figure_dir: Path) -> tuple[ReportSectio
     from analysis.figures import inline_svg, save, svg_text
 
     fits = fit_targets(people, simulated)
+    exact = ceiling.for_comparison(fits, targets.per_set(*targets.people_episodes(people)), draws=REPORT_DRAWS)
+    p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     held = held_out(people, simulated)
     calib = simulated.protocol.simulated.calibration
     sec = ReportSection("calibration", "Calibration: simulated participants against people", "after_methods")
@@ -74,12 +79,23 @@ def section(people: Any, simulated: Any, figure_dir: Path) -> tuple[ReportSectio
     fit_rows = fits.assign(people=[cell(r.mean_people, r.sd_people, int(r.n_people)) for r in fits.itertuples()],
                            simulated=[cell(r.mean_sim, r.sd_sim, int(r.n_sim) if r.n_sim == r.n_sim else 0)
                                       for r in fits.itertuples()],
-                           bar=np.where(fits["passes"], "pass", "FAIL"))
+                           bar=np.where(fits["passes"], "pass", "FAIL"),
+                           exact=[p_exact.get((r.task, r.target), np.nan) for r in fits.itertuples()])
+    probs = fit_rows["exact"].fillna(0.0).to_numpy()  # a target the simulated study lacks cannot pass
+    low, high = ceiling.count_range(probs)
+    sec.paragraphs.append(
+        f"{int(fits['passes'].sum())} of {len(fits)} targets pass the bar. Both sides are small samples, so a model "
+        "exactly right - its sets drawn from the people's own values - would also fail some: with these numbers of "
+        f"people and simulated sets it is expected to pass {probs.sum():.1f} of {len(fits)} (90 % range {low}-{high}; "
+        f"every one with probability {np.prod(probs):.1e}), estimated by simulation "
+        f"({REPORT_DRAWS} draws per target, the people's values resampled; column 'Exact model passes'). Read the "
+        "count against that, and a single target's pass or fail as weak evidence where that probability is low.")
     sec.tables.append(SectionTable(
         "calibration_targets", "Fit targets, whole runs: mean ± sd between sets (n sets). Bar: the simulated mean "
         "within one people's sd of theirs and the simulated sd within a factor of 2 (with each kind's sd floor).",
         fit_rows, {"task": "Task", "target": "Target", "people": "People", "simulated": "Simulated",
-                   "z_mean": "z mean", "z_sd": "log2 sd ratio", "bar": "Bar"}, {"z_mean": 2, "z_sd": 2},
+                   "z_mean": "z mean", "z_sd": "log2 sd ratio", "bar": "Bar", "exact": "Exact model passes"},
+        {"z_mean": 2, "z_sd": 2, "exact": 2},
         group_by="task"))
     held_rows = held.assign(value=[cell(r.mean, r.sd, int(r.n)) + (f" [{r.low:.2f}, {r.high:.2f}]"
                                                                     if r.low == r.low else "")
