@@ -127,8 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
     print(f"## Fit targets: people (P1-P5) vs simulated ({scope}, calibrated profile)\n")
-    exact = ceiling.ceiling_table(people_values, {(r.task, r.target): int(r.n_sim) for r in fits.itertuples()
-                                                  if r.n_sim == r.n_sim and r.n_sim >= 1})
+    exact = ceiling.for_comparison(fits, people_values)
     p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     rows = [(r.task, r.target, cell(r.mean_people, r.sd_people, int(r.n_people)),
              cell(r.mean_sim, r.sd_sim, int(r.n_sim) if r.n_sim == r.n_sim else 0),
@@ -142,8 +141,9 @@ def main(argv: list[str] | None = None) -> int:
     print("An exactly right model - its sets drawn from the people's own distribution, here their values resampled\n"
           "(or a normal with their mean and sd) - still fails targets: both sides are small samples. Expected passes\n"
           "(sum of per-target probabilities, 4000 draws each) and the 90 % range of the count (targets independent):\n")
-    print(common.table(["kind of target", "targets", "this profile passes", "exact model, resampled: expected [90 % range]",
-                        "exact model, normal: expected", "P(exact model passes all)"],
+    print(common.table(["kind of target", "targets", "this profile passes",
+                        "exact model, resampled: expected [90 % range]", "exact model, normal: expected",
+                        "P(exact model passes all)"],
                        [(s["kind"], s["targets"], s["passed"], f"{s['resampled']:.1f} [{s['low']}, {s['high']}]",
                          f"{s['normal']:.1f}", f"{s['p_all']:.1e}") for s in summary]))
     print("\n## Held-out predictions (never fitted), as they come\n")
