@@ -7,17 +7,20 @@ has one set per task, and within a task a participant has at most one set.
 
 The protocol is the stored version that the latest session used: the file given on the command
 line only says where the data are and which study is meant; if it differs from the stored
-version, or if the sessions used several versions, `StudyData.warnings` says so.
+version, or if the sessions used several versions, `StudyData.warnings` says so; likewise when the
+sessions ran with different library versions or processors (`study.software`).
 """
 
 from __future__ import annotations
 
+import json
 import sqlite3
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
+from study import software
 from study.protocol import Protocol, ProtocolError, parse_protocol
 from study.store import IMPORT_TABLES, PRACTICE, StoreError, StoreReader
 from study.tables import load_tables, questionnaire_long
@@ -46,6 +49,7 @@ class StudyData:
     notes: list[str] = field(default_factory=list)
     imported: dict[str, pd.DataFrame] = field(default_factory=dict)  # study.store.IMPORT_TABLES (may be empty)
     step_counts: pd.DataFrame | None = None  # stored steps per episode row (latest attempts)
+    software: list[dict[str, str]] = field(default_factory=list)  # per session that recorded it (study.software)
 
     @property
     def is_imported(self) -> bool:
@@ -60,6 +64,14 @@ class StudyData:
         if self.steps is not None:
             out["steps"] = self.steps
         return out
+
+
+def _software_records(raw: dict[str, pd.DataFrame]) -> list[dict[str, str]]:
+    """The software each session recorded (sessions of older stores and imports recorded none)."""
+    events = raw.get("events")
+    if events is None or events.empty:
+        return []
+    return [json.loads(d) for d in events.loc[events["kind"] == "software", "detail"]]
 
 
 def load_study(data_dir: Path | str, protocol: Protocol | None = None, include_steps: bool = False) -> StudyData:
@@ -98,6 +110,15 @@ def load_study(data_dir: Path | str, protocol: Protocol | None = None, include_s
                             for r in versions.itertuples() if r.sessions > 0)
         warnings.append(f"the sessions used {int((versions['sessions'] > 0).sum())} protocol versions: {listing}. "
                         f"The analysis uses {chosen[:12]}, the version of the latest session")
+
+    recorded = _software_records(raw)
+    mixed = software.differences(recorded)
+    if mixed:
+        listing = "; ".join(f"{name} " + ", ".join(f"{v} ({n} session{'s' if n != 1 else ''})"
+                                                   for v, n in sorted(counts.items()))
+                            for name, counts in mixed.items())
+        warnings.append(f"the sessions ran with different software: {listing}. The same protocol and seeds can "
+                        "give other data with other library versions or processors")
 
     latest = raw["attempts"].sort_values("attempt").groupby(["participant", "task"]).tail(1)
     notes = ["Only the latest attempt of each set (participant, task) is analysed."]
@@ -146,7 +167,8 @@ def load_study(data_dir: Path | str, protocol: Protocol | None = None, include_s
         questionnaires=questionnaires,
         tlx_long=questionnaire_long(questionnaires) if len(questionnaires) else _empty_tlx(),
         protocol_versions=versions, steps=steps, warnings=warnings, notes=notes,
-        imported={name: raw[name] for name in IMPORT_TABLES if name in raw}, step_counts=_latest(step_counts, keep))
+        imported={name: raw[name] for name in IMPORT_TABLES if name in raw}, step_counts=_latest(step_counts, keep),
+        software=recorded)
 
 
 def _protocol_of_latest_session(sessions: pd.DataFrame, versions: pd.DataFrame) -> str:

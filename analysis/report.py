@@ -442,7 +442,20 @@ def overview(data: StudyData) -> list[tuple[str, str]]:
         ("Code version", code or DASH),
         ("Protocol versions used", "; ".join(f"{r.hash[:12]} ({r.sessions} sessions)"
                                              for r in data.protocol_versions.itertuples() if r.sessions) or DASH),
+        ("Software", software_line(data.software)),
     ]
+
+
+def software_line(records: list[dict[str, str]]) -> str:
+    """Each distinct set of library versions the sessions recorded, with how many sessions ran with it."""
+    if not records:
+        return "not recorded (imported data, or sessions from before the platform recorded it)"
+    counts: dict[tuple[tuple[str, str], ...], int] = {}
+    for r in records:
+        key = tuple(r.items())
+        counts[key] = counts.get(key, 0) + 1
+    return "; ".join(", ".join(f"{k} {v}" for k, v in key) + f" ({n} session{'s' if n != 1 else ''})"
+                     for key, n in counts.items())
 
 
 def completeness_table(frame: pd.DataFrame, protocol: Protocol) -> Table:

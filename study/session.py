@@ -36,6 +36,7 @@ import tips
 from study import design, faults
 from study.participants import ConditionInfo, EpisodeSummary, Participant, QuestionnaireSpec, StepView
 from study.protocol import Condition, Protocol, protocol_diff
+from study.software import software_versions
 from study.state_format import load_state, serialise_state
 from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError, StoreReader
 from study.tlx import validate_answers
@@ -397,6 +398,7 @@ def run_participant(protocol: Protocol, participant_id: int, participant: Partic
         store.close_stale_sessions(participant_id, task)
         run.session_id = store.begin_session(participant_id, task, run.attempt, protocol.hash(), tips.__version__,
                                              git_commit(), simulated, run.max_episodes)
+        store.log_event(run.session_id, "software", **software_versions())
         try:
             if protocol.episodes.practice:
                 run.run_condition(None, -1)
