@@ -38,7 +38,7 @@ from analysis.load import StudyData, load_study
 from analysis.power import power_section
 from analysis.report_text import MEASURE_NAMES, Cohort, methods_text, results_text
 from analysis.sections import ReportSection
-from study import design
+from study import design, software
 from study.protocol import Protocol
 from study.store import StoreError
 
@@ -450,12 +450,8 @@ def software_line(records: list[dict[str, str]]) -> str:
     """Each distinct set of library versions the sessions recorded, with how many sessions ran with it."""
     if not records:
         return "not recorded (imported data, or sessions from before the platform recorded it)"
-    counts: dict[tuple[tuple[str, str], ...], int] = {}
-    for r in records:
-        key = tuple(r.items())
-        counts[key] = counts.get(key, 0) + 1
-    return "; ".join(", ".join(f"{k} {v}" for k, v in key) + f" ({n} session{'s' if n != 1 else ''})"
-                     for key, n in counts.items())
+    return "; ".join(", ".join(f"{k} {v}" for k, v in record.items()) + f" ({n} session{'s' if n != 1 else ''})"
+                     for record, n in software.distinct(records))
 
 
 def completeness_table(frame: pd.DataFrame, protocol: Protocol) -> Table:

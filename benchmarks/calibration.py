@@ -71,8 +71,8 @@ def ceiling_summary(fits: Any, exact: Any) -> list[dict[str, Any]]:
     passes (both sources), the 90 % range of its count and its chance of passing every one."""
     from analysis.calibration import ceiling
 
-    merged = fits.merge(exact[["task", "target", "kind", *ceiling.SOURCES]], on=["task", "target"], how="left")
-    merged["kind"] = merged["target"].str.split("/").str[0]
+    merged = fits.merge(exact[["task", "target", *ceiling.SOURCES]], on=["task", "target"], how="left")
+    merged["kind"] = merged["target"].str.split("/").str[0]  # also for targets the exact model lacks
     out = []
     for kind, g in [*merged.groupby("kind", sort=True), ("all", merged)]:
         probs = g["resampled"].fillna(0.0).to_numpy()

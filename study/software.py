@@ -29,6 +29,15 @@ def software_versions() -> dict[str, str]:
     return out
 
 
+def distinct(records: list[dict[str, str]]) -> list[tuple[dict[str, str], int]]:
+    """Each distinct record, in order of first appearance, with how many records are equal to it."""
+    counts: dict[tuple[tuple[str, str], ...], int] = {}
+    for r in records:
+        key = tuple(r.items())
+        counts[key] = counts.get(key, 0) + 1
+    return [(dict(key), n) for key, n in counts.items()]
+
+
 def differences(records: list[dict[str, str]]) -> dict[str, dict[str, int]]:
     """Per entry that is not the same in every record: each value and how many records have it."""
     keys = sorted({k for r in records for k in r})
