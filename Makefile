@@ -18,8 +18,10 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $@
 
+# one pytest worker per CPU (pytest-xdist): every test stands on its own (own temporary
+# directories, ports and stores), so the order and the worker a test lands on do not matter
 test: venv
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 	$(VENV)/bin/ruff check .
 
 lint: venv
