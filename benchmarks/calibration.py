@@ -16,7 +16,10 @@ restricts the sets, and the tables then say the run was reduced), and prints:
    that stopped earlier keeps its last evaluation: "n carried"), BC;
 3. the fit's time, budget and seed (from the profile's ``.fit.json``); the bar: under an hour.
 
-    python -m benchmarks.calibration [--data-dir DIR] [--participants 1-8] [--workers 2]
+    python -m benchmarks.calibration [--data-dir DIR] [--participants 1-8] [--workers 2] [--learner people]
+
+``--learner people`` simulates the learner the people taught (the 2020 code's settings, which the imported
+protocol names) instead of the protocol's (the platform's defaults): like with like for every comparison.
 
 Writes benchmarks/calibration.json. Exits 1 when a bar fails.
 """
@@ -51,16 +54,22 @@ def measure_order(measure: str) -> tuple[int, str, int]:
     return (3, measure, 0)
 
 
-def with_profile(protocol: Path, profile: Path, directory: Path) -> Path:
-    """A copy of ``protocol`` whose simulated participants are ``profile``, written in ``directory``."""
+def with_profile(protocol: Path, profile: Path | None, directory: Path,
+                 learner: dict[str, dict[str, Any]] | None = None) -> Path:
+    """A copy of ``protocol`` whose simulated participants are ``profile`` (None: its own), written in
+    ``directory``; ``learner``: per task, settings laid over its groups' overrides (the learner the people
+    taught)."""
     import shutil
 
     import yaml
 
     directory.mkdir(parents=True, exist_ok=True)
-    shutil.copy(profile, directory / profile.name)
     data = yaml.safe_load(protocol.read_text())
-    data["simulated"] = {"profile": profile.name}
+    if profile is not None:
+        shutil.copy(profile, directory / profile.name)
+        data["simulated"] = {"profile": profile.name}
+    for group in data["tasks"] if learner else []:
+        group["overrides"] = {**group.get("overrides", {}), **learner.get(group["task"], {})}
     path = directory / protocol.name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
@@ -92,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--profile", type=Path, default=ROOT / "protocols" / "calibrated-2020.yaml",
                         help="the simulated-participant profile to check ('keep': the protocol's own)")
     parser.add_argument("--participants", default="all")
+    parser.add_argument("--learner", choices=("protocol", "people"), default="protocol",
+                        help="the learner the simulated participants teach: the protocol's, or the one the "
+                             "people taught (the imported protocol's settings: the 2020 code's)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "calibration.json")
     args = parser.parse_args(argv)
@@ -103,9 +115,14 @@ def main(argv: list[str] | None = None) -> int:
     from study.protocol import load_protocol, parse_id_ranges
     from study.simulation import simulate
 
-    if str(args.profile) != "keep":
+    people_dir = Path(tempfile.mkdtemp(prefix="calibration-people-"))
+    import_tips2020(args.legacy, people_dir / "people")
+    people = load_study(people_dir / "people")
+    learner = {g.task: dict(g.overrides) for g in people.protocol.tasks} if args.learner == "people" else None
+    if str(args.profile) != "keep" or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")
-        args.protocol = with_profile(args.protocol, args.profile, made)
+        args.protocol = with_profile(args.protocol, None if str(args.profile) == "keep" else args.profile, made,
+                                     learner)
     protocol = load_protocol(args.protocol)
     ids = protocol.participant_ids() if args.participants == "all" else parse_id_ranges(args.participants)
     reduced = args.participants != "all"
@@ -113,9 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.data_dir / "study.db").exists():
         args.data_dir.mkdir(parents=True, exist_ok=True)
         simulate_seconds = simulate(args.protocol, args.data_dir, ids, workers=args.workers)
-    with tempfile.TemporaryDirectory() as tmp:
-        import_tips2020(args.legacy, Path(tmp) / "people")
-        people = load_study(Path(tmp) / "people")
+    try:
         simulated = load_study(args.data_dir)
         done = simulated.attempts.loc[simulated.attempts["status"] == "completed"]
         chosen = {int(p) for p in done["participant"] if int(p) in set(ids)}
@@ -123,10 +138,15 @@ def main(argv: list[str] | None = None) -> int:
         people_values = targets.per_set(*targets.people_episodes(people))
         held = held_out(people, simulated, chosen)
         reduced = reduced or len(chosen) < len(protocol.participant_ids())
+    finally:
+        import shutil
+
+        shutil.rmtree(people_dir, ignore_errors=True)
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
-    print(f"## Fit targets: people (P1-P5) vs simulated ({scope}, calibrated profile)\n")
+    taught = "the people's learner (2020 code)" if args.learner == "people" else "the protocol's learner"
+    print(f"## Fit targets: people (P1-P5) vs simulated ({scope}, calibrated profile, {taught})\n")
     exact = ceiling.for_comparison(fits, people_values)
     p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     rows = [(r.task, r.target, cell(r.mean_people, r.sd_people, int(r.n_people)),
@@ -198,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
             bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores "
                                    f"({fit_record['seconds']:.0f} s)", fit_record["seconds"] < HOUR))
     common.write_json(args.out, {
-        "protocol": str(args.protocol.name), "participants": args.participants, "reduced": reduced,
+        "protocol": str(args.protocol.name), "learner": args.learner, "participants": args.participants,
+        "reduced": reduced,
         "simulate_seconds": simulate_seconds, "fit_targets": json.loads(fits.to_json(orient="records")),
         "held_out": json.loads(held.to_json(orient="records")), "fit": fit_record,
         "exact_model": json.loads(exact.to_json(orient="records")), "exact_model_summary": summary,

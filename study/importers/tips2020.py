@@ -21,7 +21,8 @@ rules below and nothing else; every file is accounted for: imported, or skipped 
 
 The study's protocol is written by the importer (`protocol_text`): the four conditions, one group
 per task with the participants who did it (several tasks per person), ``counterbalancing:
-recorded``, the old code's 490-step Reacher episodes and 9 evaluation rollouts. Nothing is written
+recorded``, the old code's learner (`OLD_CODE_LEARNER`), 490-step Reacher episodes, 5 + 5 policy
+updates per correction on LunarLander and 9 evaluation rollouts. Nothing is written
 until every file has been read and checked; then everything is written in one transaction. The
 same files again change nothing; changed files are refused unless ``reimport`` (new attempts; the
 old ones stay).
@@ -61,7 +62,7 @@ from study.protocol import Protocol, format_id_ranges, parse_protocol
 from study.store import DB_NAME, RECORDING, EpisodeKey, Store, StoreError, StoreReader
 from study.tlx import validate_answers
 
-IMPORTER_VERSION = "tips2020-1"
+IMPORTER_VERSION = "tips2020-2"  # 2: the protocol names the old code's learner
 FORMAT = "tips2020"
 SHEET = "Participant Task Load Questionnaire.csv"
 SHEET_COPY = "Participant Task Load Questionnaire.ods"
@@ -81,7 +82,22 @@ METHOD_FOLDERS = {
 OUTSIDE_IDS = {"TIPS_InitPolicy": "tips_initpolicy"}
 TASK_FOLDERS = {"cartpole": "cartpole", "reacher": "reacher", "lunarlandercont": "lunarlander"}
 TASK_ORDER = ("cartpole", "reacher", "lunarlander")
-TASK_OVERRIDES = {"reacher": {"max_steps": 490}}  # the old code's Reacher episodes (ours: 500)
+# The learner the 2020 people taught, where the old code differs from the paper's text (the platform's
+# defaults; ../shared/REFERENCE.md lists both): a simulation of the imported protocol then teaches what
+# the people taught. Not expressible as a setting, so not here: its FDM predicted the absolute next state
+# without normalisation, and Reacher's candidates were drawn in +-0.4 (ours: half the range, +-0.5).
+OLD_CODE_LEARNER = {
+    "policy_lr": 0.001, "fdm_lr": 0.001,  # Table 4.1 says 0.005; the old code effectively ran 0.001
+    "update_fdm_every_episode": False,  # its FDM was fixed after exploration
+    "cost_norm": "l1",
+    "tie_tolerance": 0.0,  # its tie-break towards the least predicted change was switched off
+    "dcoach_label_state": "previous",  # D-COACH's label on the previous state
+}
+TASK_OVERRIDES = {
+    "cartpole": dict(OLD_CODE_LEARNER),
+    "reacher": {**OLD_CODE_LEARNER, "max_steps": 490},  # its Reacher episodes (ours: 500)
+    "lunarlander": {**OLD_CODE_LEARNER, "immediate_updates": 5, "replay_updates": 5},
+}
 LABELS = {"teleop_action": "Drive it yourself: keys control the motors/engines",
           "teleop_state": "Drive it yourself: keys say where it should go",
           "dcoach": "Teach the agent: keys correct its actions",
@@ -542,8 +558,8 @@ def protocol_text(runs: list[Run]) -> str:
         if people[t]:
             lines += [f"  - task: {t}", f"    participants: \"{format_id_ranges(people[t])}\""]
             if t in TASK_OVERRIDES:
-                lines.append("    overrides: {" + ", ".join(f"{k}: {v}" for k, v in TASK_OVERRIDES[t].items())
-                             + "}  # the old code's episode length")
+                settings = ", ".join(f"{k}: {json.dumps(v)}" for k, v in TASK_OVERRIDES[t].items())
+                lines.append("    overrides: {" + settings + "}  # the old code's settings")
     lines += ["episodes:", f"  max_per_condition: {MAX_EPISODES}", f"  evaluation_rollouts: {k}", "  practice: 0",
               "counterbalancing: recorded", "questionnaire:", "  tlx: {scale: raw10, pairwise: false}", ""]
     return "\n".join(lines)
