@@ -21,8 +21,8 @@ rules below and nothing else; every file is accounted for: imported, or skipped 
 
 The study's protocol is written by the importer (`protocol_text`): the four conditions, one group
 per task with the participants who did it (several tasks per person), ``counterbalancing:
-recorded``, the old code's learner (`OLD_CODE_LEARNER`), 490-step Reacher episodes, 5 + 5 policy
-updates per correction on LunarLander and 9 evaluation rollouts. Nothing is written
+recorded``, the old code's learner (`OLD_CODE_LEARNER`), Reacher's 490-step episodes and sparse
+exploration, LunarLander's 5 + 5 policy updates per correction, and 9 evaluation rollouts. Nothing is written
 until every file has been read and checked; then everything is written in one transaction. The
 same files again change nothing; changed files are refused unless ``reimport`` (new attempts; the
 old ones stay).
@@ -95,7 +95,8 @@ OLD_CODE_LEARNER = {
 }
 TASK_OVERRIDES = {
     "cartpole": dict(OLD_CODE_LEARNER),
-    "reacher": {**OLD_CODE_LEARNER, "max_steps": 490},  # its Reacher episodes (ours: 500)
+    # its Reacher episodes (ours: 500) and exploration (a random action every 3rd step)
+    "reacher": {**OLD_CODE_LEARNER, "max_steps": 490, "exploration": "sparse", "exploration_hold": 3},
     "lunarlander": {**OLD_CODE_LEARNER, "immediate_updates": 5, "replay_updates": 5},
 }
 LABELS = {"teleop_action": "Drive it yourself: keys control the motors/engines",
