@@ -84,13 +84,16 @@ TASK_FOLDERS = {"cartpole": "cartpole", "reacher": "reacher", "lunarlandercont":
 TASK_ORDER = ("cartpole", "reacher", "lunarlander")
 # The learner the 2020 people taught, where the old code differs from the paper's text (the platform's
 # defaults; ../shared/REFERENCE.md lists both): a simulation of the imported protocol then teaches what
-# the people taught. Not expressible as a setting, so not here: its FDM predicted the absolute next state
-# without normalisation, and Reacher's candidates were drawn in +-0.4 (ours: half the range, +-0.5).
+# the people taught. Its FDM cannot be had as a setting (it predicted the absolute next state without
+# normalisation), so our FDM is trained as ours is, with its own learning rate and the tie tolerance
+# measured from its one-step error: without that tie-break (the old code had none) our FDM's
+# state-space teleoperation of Reacher fell from 0.26 to -1.05 normalised (3 calibrated simulated
+# people, 2 episodes each), which says more about the pairing than about the old code. Also not a
+# setting: its Reacher candidates were drawn in +-0.4 (ours: half the range, +-0.5).
 OLD_CODE_LEARNER = {
-    "policy_lr": 0.001, "fdm_lr": 0.001,  # Table 4.1 says 0.005; the old code effectively ran 0.001
+    "policy_lr": 0.001,  # Table 4.1 says 0.005; the old code effectively ran 0.001
     "update_fdm_every_episode": False,  # its FDM was fixed after exploration
     "cost_norm": "l1",
-    "tie_tolerance": 0.0,  # its tie-break towards the least predicted change was switched off
     "dcoach_label_state": "previous",  # D-COACH's label on the previous state
 }
 TASK_OVERRIDES = {
