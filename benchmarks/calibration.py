@@ -18,8 +18,9 @@ restricts the sets, and the tables then say the run was reduced), and prints:
 
     python -m benchmarks.calibration [--data-dir DIR] [--participants 1-8] [--workers 2] [--learner people]
 
-``--learner people`` simulates the learner the people taught (the 2020 code's settings, which the imported
-protocol names) instead of the protocol's (the platform's defaults): like with like for every comparison.
+``--learner people`` simulates the learner the people taught (the 2020 code's settings as far as they are
+task settings, `study.importers.tips2020.OLD_CODE_TASKS`) instead of the protocol's (the platform's
+defaults): like with like for every comparison.
 
 Writes benchmarks/calibration.json. Exits 1 when a bar fails.
 """
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--participants", default="all")
     parser.add_argument("--learner", choices=("protocol", "people"), default="protocol",
                         help="the learner the simulated participants teach: the protocol's, or the one the "
-                             "people taught (the imported protocol's settings: the 2020 code's)")
+                             "people taught (the 2020 code's settings)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "calibration.json")
     args = parser.parse_args(argv)
@@ -111,14 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     from analysis.calibration import ceiling, targets
     from analysis.calibration.compare import cell, fit_targets, held_out
     from analysis.load import load_study
-    from study.importers.tips2020 import import_tips2020
+    from study.importers.tips2020 import OLD_CODE_TASKS, import_tips2020
     from study.protocol import load_protocol, parse_id_ranges
     from study.simulation import simulate
 
     people_dir = Path(tempfile.mkdtemp(prefix="calibration-people-"))
     import_tips2020(args.legacy, people_dir / "people")
     people = load_study(people_dir / "people")
-    learner = {g.task: dict(g.overrides) for g in people.protocol.tasks} if args.learner == "people" else None
+    learner = OLD_CODE_TASKS if args.learner == "people" else None
     if str(args.profile) != "keep" or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")
         args.protocol = with_profile(args.protocol, None if str(args.profile) == "keep" else args.profile, made,

@@ -300,19 +300,16 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     assert f"files sha256 {row['files_sha256']})" in " ".join(sec.paragraphs)  # the report names the data too
 
 
-def test_the_acceptance_can_simulate_the_learner_the_people_taught(tmp_path: Path, mini_people: Path) -> None:
-    from analysis.load import load_study
+def test_the_acceptance_can_simulate_the_learner_the_people_taught(tmp_path: Path) -> None:
     from benchmarks.calibration import with_profile
+    from study.importers.tips2020 import OLD_CODE_TASKS
 
-    people = load_study(mini_people)
-    learner = {g.task: dict(g.overrides) for g in people.protocol.tasks}
-    made = with_profile(DEMO, ROOT / "protocols" / "calibrated-2020.yaml", tmp_path / "made", learner)
+    made = with_profile(DEMO, ROOT / "protocols" / "calibrated-2020.yaml", tmp_path / "made", OLD_CODE_TASKS)
     protocol = load_protocol(made)
     assert protocol.simulated.profile == "calibrated-2020.yaml"
-    assert learner["cartpole"]  # the imported protocol names the old code's settings
     for group in protocol.tasks:
-        assert dict(group.overrides).items() >= learner.get(group.task, {}).items()
+        assert dict(group.overrides).items() >= OLD_CODE_TASKS[group.task].items()
     first = protocol.group_ids([g.task for g in protocol.tasks].index("cartpole"))[0]
     task = protocol.make_task(first, "cartpole")
-    assert (task.update_fdm_every_episode, task.policy_lr) == (False, 0.001)
+    assert (task.update_fdm_every_episode, task.policy_lr, task.dcoach_label_state) == (False, 0.001, "previous")
     assert load_protocol(with_profile(DEMO, None, tmp_path / "own")).tasks == load_protocol(DEMO).tasks

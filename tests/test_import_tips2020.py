@@ -84,10 +84,6 @@ def test_sets_conditions_and_runs_outside_the_design(imported: Path) -> None:
     protocol = stored_protocol(imported)
     assert protocol.tasks_of(1) == ["cartpole", "reacher"] and protocol.tasks_of(2) == ["cartpole"]
     assert protocol.counterbalancing == "recorded" and protocol.make_task(1, "reacher").max_steps == 490
-    # the learner the people taught, as the platform's tasks spell the old code's settings
-    for task in (protocol.make_task(1, "cartpole"), protocol.make_task(1, "reacher")):
-        assert (task.policy_lr, task.update_fdm_every_episode, task.cost_norm, task.dcoach_label_state) == (
-            0.001, False, "l1", "previous")
     runs = t["runs"].set_index(["participant", "task", "condition"])
     assert runs.loc[(1, "reacher", "tips_run2"), "role"].startswith("run 2 of tips")
     assert runs.loc[(1, "reacher", "tips"), "role"] == "design"

@@ -18,9 +18,6 @@ Stages, per task of the people's store:
    episodes, minutes) of a check simulation of the fitted teachers, with no per-method or per-space
    constant; the between-person and answer noise from the people's residuals.
 
-Every simulation runs the tasks with the people's store's overrides (`run.calibrate_store`): the learner
-the people taught, so that the teacher parameters do not absorb how another learner differs.
-
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
 SQLite storage file: running again with the same file resumes each study where it stopped (a

@@ -21,8 +21,8 @@ rules below and nothing else; every file is accounted for: imported, or skipped 
 
 The study's protocol is written by the importer (`protocol_text`): the four conditions, one group
 per task with the participants who did it (several tasks per person), ``counterbalancing:
-recorded``, the old code's learner (`OLD_CODE_LEARNER`), Reacher's 490-step episodes and sparse
-exploration, LunarLander's 5 + 5 policy updates per correction, and 9 evaluation rollouts. Nothing is written
+recorded``, the old code's 490-step Reacher episodes and 9 evaluation rollouts (the rest of the
+old code's learner is `OLD_CODE_TASKS`, not written into the protocol). Nothing is written
 until every file has been read and checked; then everything is written in one transaction. The
 same files again change nothing; changed files are refused unless ``reimport`` (new attempts; the
 old ones stay).
@@ -62,7 +62,7 @@ from study.protocol import Protocol, format_id_ranges, parse_protocol
 from study.store import DB_NAME, RECORDING, EpisodeKey, Store, StoreError, StoreReader
 from study.tlx import validate_answers
 
-IMPORTER_VERSION = "tips2020-2"  # 2: the protocol names the old code's learner
+IMPORTER_VERSION = "tips2020-1"
 FORMAT = "tips2020"
 SHEET = "Participant Task Load Questionnaire.csv"
 SHEET_COPY = "Participant Task Load Questionnaire.ods"
@@ -82,24 +82,26 @@ METHOD_FOLDERS = {
 OUTSIDE_IDS = {"TIPS_InitPolicy": "tips_initpolicy"}
 TASK_FOLDERS = {"cartpole": "cartpole", "reacher": "reacher", "lunarlandercont": "lunarlander"}
 TASK_ORDER = ("cartpole", "reacher", "lunarlander")
+TASK_OVERRIDES = {"reacher": {"max_steps": 490}}  # the old code's Reacher episodes (ours: 500)
 # The learner the 2020 people taught, where the old code differs from the paper's text (the platform's
-# defaults; ../shared/REFERENCE.md lists both): a simulation of the imported protocol then teaches what
-# the people taught. Its FDM cannot be had as a setting (it predicted the absolute next state without
-# normalisation), so our FDM is trained as ours is, with its own learning rate and the tie tolerance
-# measured from its one-step error: without that tie-break (the old code had none) our FDM's
-# state-space teleoperation of Reacher fell from 0.26 to -1.05 normalised (3 calibrated simulated
-# people, 2 episodes each), which says more about the pairing than about the old code. Also not a
-# setting: its Reacher candidates were drawn in +-0.4 (ours: half the range, +-0.5).
+# defaults; ../shared/REFERENCE.md lists both), as task settings: what `benchmarks.calibration --learner
+# people` simulates. Not in the imported protocol: the shipped calibration was fitted on the platform's
+# learner, and a fit on this one passed fewer of its targets (the README says by how much). Its FDM is
+# not a setting (it predicted the absolute next state without normalisation), so ours is trained as
+# ours is, with its own learning rate and the tie tolerance measured from its one-step error: without
+# that tie-break (the old code had none) our FDM's state-space teleoperation of Reacher fell from 0.26
+# to -1.05 normalised (3 calibrated simulated people, 2 episodes each), which says more about the
+# pairing than about the old code. Also not a setting: its Reacher candidates were drawn in +-0.4.
 OLD_CODE_LEARNER = {
     "policy_lr": 0.001,  # Table 4.1 says 0.005; the old code effectively ran 0.001
     "update_fdm_every_episode": False,  # its FDM was fixed after exploration
     "cost_norm": "l1",
     "dcoach_label_state": "previous",  # D-COACH's label on the previous state
 }
-TASK_OVERRIDES = {
+OLD_CODE_TASKS = {
     "cartpole": dict(OLD_CODE_LEARNER),
-    # its Reacher episodes (ours: 500) and exploration (a random action every 3rd step)
-    "reacher": {**OLD_CODE_LEARNER, "max_steps": 490, "exploration": "sparse", "exploration_hold": 3},
+    # its Reacher episodes and exploration (a random action every 3rd step)
+    "reacher": {**OLD_CODE_LEARNER, **TASK_OVERRIDES["reacher"], "exploration": "sparse", "exploration_hold": 3},
     "lunarlander": {**OLD_CODE_LEARNER, "immediate_updates": 5, "replay_updates": 5},
 }
 LABELS = {"teleop_action": "Drive it yourself: keys control the motors/engines",
@@ -562,8 +564,8 @@ def protocol_text(runs: list[Run]) -> str:
         if people[t]:
             lines += [f"  - task: {t}", f"    participants: \"{format_id_ranges(people[t])}\""]
             if t in TASK_OVERRIDES:
-                settings = ", ".join(f"{k}: {json.dumps(v)}" for k, v in TASK_OVERRIDES[t].items())
-                lines.append("    overrides: {" + settings + "}  # the old code's settings")
+                lines.append("    overrides: {" + ", ".join(f"{k}: {v}" for k, v in TASK_OVERRIDES[t].items())
+                             + "}  # the old code's episode length")
     lines += ["episodes:", f"  max_per_condition: {MAX_EPISODES}", f"  evaluation_rollouts: {k}", "  practice: 0",
               "counterbalancing: recorded", "questionnaire:", "  tlx: {scale: raw10, pairwise: false}", ""]
     return "\n".join(lines)
