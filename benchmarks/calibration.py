@@ -116,9 +116,6 @@ def main(argv: list[str] | None = None) -> int:
     from study.protocol import load_protocol, parse_id_ranges
     from study.simulation import simulate
 
-    people_dir = Path(tempfile.mkdtemp(prefix="calibration-people-"))
-    import_tips2020(args.legacy, people_dir / "people")
-    people = load_study(people_dir / "people")
     learner = OLD_CODE_TASKS if args.learner == "people" else None
     if str(args.profile) != "keep" or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")
@@ -131,7 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.data_dir / "study.db").exists():
         args.data_dir.mkdir(parents=True, exist_ok=True)
         simulate_seconds = simulate(args.protocol, args.data_dir, ids, workers=args.workers)
-    try:
+    with tempfile.TemporaryDirectory() as tmp:
+        import_tips2020(args.legacy, Path(tmp) / "people")
+        people = load_study(Path(tmp) / "people")
         simulated = load_study(args.data_dir)
         done = simulated.attempts.loc[simulated.attempts["status"] == "completed"]
         chosen = {int(p) for p in done["participant"] if int(p) in set(ids)}
@@ -139,10 +138,6 @@ def main(argv: list[str] | None = None) -> int:
         people_values = targets.per_set(*targets.people_episodes(people))
         held = held_out(people, simulated, chosen)
         reduced = reduced or len(chosen) < len(protocol.participant_ids())
-    finally:
-        import shutil
-
-        shutil.rmtree(people_dir, ignore_errors=True)
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
