@@ -69,8 +69,9 @@ def with_profile(protocol: Path, profile: Path | None, directory: Path,
     if profile is not None:
         shutil.copy(profile, directory / profile.name)
         data["simulated"] = {"profile": profile.name}
-    for group in data["tasks"] if learner else []:
-        group["overrides"] = {**group.get("overrides", {}), **learner.get(group["task"], {})}
+    if learner:
+        for group in data["tasks"]:
+            group["overrides"] = {**group.get("overrides", {}), **learner.get(group["task"], {})}
     path = directory / protocol.name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
@@ -116,11 +117,11 @@ def main(argv: list[str] | None = None) -> int:
     from study.protocol import load_protocol, parse_id_ranges
     from study.simulation import simulate
 
+    profile = None if str(args.profile) == "keep" else args.profile
     learner = OLD_CODE_TASKS if args.learner == "people" else None
-    if str(args.profile) != "keep" or learner:
+    if profile or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")
-        args.protocol = with_profile(args.protocol, None if str(args.profile) == "keep" else args.profile, made,
-                                     learner)
+        args.protocol = with_profile(args.protocol, profile, made, learner)
     protocol = load_protocol(args.protocol)
     ids = protocol.participant_ids() if args.participants == "all" else parse_id_ranges(args.participants)
     reduced = args.participants != "all"
