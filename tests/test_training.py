@@ -1,5 +1,6 @@
 """The lean training step is torch's own arithmetic: losses, gradients, parameters and optimiser state
-bit-identical to autograd + torch.optim.Adam, for every kind of model the agents train."""
+bit-identical to autograd + torch.optim.Adam (fused, as `tips.training.adam` makes it), for every kind
+of model the agents train."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import torch
 from torch import nn
 
 from tips.models import ContinuousPolicy, DiscretePolicy, ForwardModel, mlp
-from tips.training import AdamStep, mlp_forward, mlp_gradients
+from tips.training import AdamStep, adam, mlp_forward, mlp_gradients
 
 SCALING = ((0.5, -1.0, 0.0, 2.0, 0.1, -0.3), (0.2, 3.0, 1.0, 0.5, 10.0, 1.5))  # a policy's input centre, scale
 
@@ -46,8 +47,8 @@ def _batch(kind: str, rng: np.random.Generator, n: int) -> tuple[torch.Tensor, t
 @pytest.mark.parametrize("by_hand", [True, False], ids=["hand-gradients", "autograd"])
 def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str, by_hand: bool) -> None:
     reference, lean = _models(kind)
-    opt_ref = torch.optim.Adam(reference.parameters(), lr=0.005)
-    opt_lean = torch.optim.Adam(lean.parameters(), lr=0.005)
+    opt_ref = torch.optim.Adam(reference.parameters(), lr=0.005, fused=True)
+    opt_lean = adam(lean.parameters(), 0.005)
     step = AdamStep(opt_lean)
     rng = np.random.default_rng(0)
     for i in range(2000):
@@ -74,10 +75,12 @@ def test_adam_step_matches_backward_and_adam_bit_for_bit(kind: str, by_hand: boo
             assert tensor.dtype == lean_state["state"][key][name].dtype
 
 
-def test_adam_step_continues_from_a_loaded_state() -> None:
-    """A checkpoint written by torch's Adam resumes under AdamStep (and the other way) identically."""
+@pytest.mark.parametrize("fused_writer", [True, False], ids=["fused-checkpoint", "foreach-checkpoint"])
+def test_adam_step_continues_from_a_loaded_state(fused_writer: bool) -> None:
+    """A checkpoint of torch's Adam (fused, or the foreach path of older checkpoints) resumes under
+    AdamStep exactly as torch's fused Adam continues it."""
     reference, lean = _models("fdm")
-    opt_ref = torch.optim.Adam(reference.parameters(), lr=0.01)
+    opt_ref = torch.optim.Adam(reference.parameters(), lr=0.01, fused=fused_writer or None)
     rng = np.random.default_rng(1)
     for _ in range(50):
         x, y = _batch("fdm", rng, 32)
@@ -85,9 +88,10 @@ def test_adam_step_continues_from_a_loaded_state() -> None:
         reference.loss(x, y).backward()
         opt_ref.step()
     lean.load_state_dict(copy.deepcopy(reference.state_dict()))
-    opt_lean = torch.optim.Adam(lean.parameters(), lr=0.01)
+    opt_lean = adam(lean.parameters(), 0.01)
+    step = AdamStep(opt_lean)  # built before the load, as the agents build it
     opt_lean.load_state_dict(copy.deepcopy(opt_ref.state_dict()))  # as from a checkpoint: no shared tensors
-    step = AdamStep(opt_lean)
+    opt_ref.param_groups[0]["fused"] = True
     for _ in range(50):
         x, y = _batch("fdm", rng, 32)
         opt_ref.zero_grad()
@@ -100,9 +104,11 @@ def test_adam_step_continues_from_a_loaded_state() -> None:
 def test_adam_step_refuses_options_it_does_not_reproduce() -> None:
     net = mlp(3, (4,), 1)
     with pytest.raises(ValueError, match="default options"):
-        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, weight_decay=0.1))
+        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, weight_decay=0.1, fused=True))
     with pytest.raises(ValueError, match="default options"):
-        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, amsgrad=True))
+        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01, amsgrad=True, fused=True))
+    with pytest.raises(ValueError, match="fused=True"):
+        AdamStep(torch.optim.Adam(net.parameters(), lr=0.01))
 
 
 def test_hand_gradients_refuse_a_network_of_another_shape() -> None:

@@ -28,7 +28,7 @@ import torch
 from tips.buffers import ArrayBuffer
 from tips.models import ForwardModel, seeded
 from tips.tasks import Task
-from tips.training import AdamStep, train_mse
+from tips.training import AdamStep, adam, train_mse
 
 
 def inverse_dynamics(
@@ -76,7 +76,7 @@ class Dynamics:
         self.dims = list(range(task.obs_dim)) if task.fdm_state is None else list(task.fdm_state)
         with seeded(seed):
             self.model = ForwardModel(len(self.dims), enc_dim, task.fdm_layers)
-        self.optimiser = torch.optim.Adam(self.model.parameters(), lr=task.fdm_lr)
+        self.optimiser = adam(self.model.parameters(), task.fdm_lr)
         self._adam = AdamStep(self.optimiser)
         self.experience = ArrayBuffer(
             {"obs": (task.obs_dim,), "action": task.action_shape, "next_obs": (task.obs_dim,)}

@@ -4,16 +4,16 @@ The networks here are tiny (two hidden layers of 16-64 units, batches of 16-32),
 costs far more in Python, dispatcher and autograd-engine overhead than in arithmetic:
 ``loss.backward(); optimiser.step()`` spends ~0.4 ms per step around a few microseconds of work.
 
-- `AdamStep` performs exactly the operations of `torch.optim.Adam` with its default options (its
-  foreach path, which on the CPU runs the same per-tensor kernels as the single-tensor path) on the
-  optimiser's own state.
+- `AdamStep` performs exactly the operations of `torch.optim.Adam` with its default options and
+  ``fused=True`` (`adam` makes one): one kernel over every parameter, where the default (foreach)
+  path runs eight, on the optimiser's own state.
 - `mlp_gradients` computes a plain MLP's loss and parameter gradients with the very backward kernels
   autograd would call, in the order it calls them (``mse_loss_backward``, ``leaky_relu_backward``,
   ``tanh_backward``, ``nll_loss_backward``, ``_log_softmax_backward_data``, and for each linear layer
   the ``mm`` layouts of autograd's addmm backward).
 - `mlp_forward` calls each layer's ``forward`` without the module-call hooks.
 
-Parameters, gradients and optimiser state dicts are bit-identical to autograd + `torch.optim.Adam`
+Parameters, gradients and optimiser state dicts are bit-identical to autograd + `adam`'s optimiser
 (tests/test_training.py compares them over thousands of steps of each model), so checkpoints and
 stored data do not depend on which of the two ran.
 """
@@ -29,26 +29,35 @@ from torch import nn
 aten = torch.ops.aten
 
 # The options `AdamStep` reproduces; any other setting is refused rather than silently ignored.
-_ADAM_DEFAULTS = {"weight_decay": 0, "amsgrad": False, "maximize": False, "capturable": False,
-                  "differentiable": False, "fused": None, "decoupled_weight_decay": False}
+_ADAM_OPTIONS = {"weight_decay": 0, "amsgrad": False, "maximize": False, "capturable": False,
+                 "differentiable": False, "fused": True, "decoupled_weight_decay": False}
 _ONE = torch.ones(())  # autograd's seed gradient of a scalar loss
+
+
+def adam(params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
+    """The optimiser every model here trains with: Adam's defaults, fused (one CPU kernel per step;
+    ~35 us for a policy's six tensors where the foreach path takes ~190 us)."""
+    return torch.optim.Adam(params, lr=lr, fused=True)
 
 
 class AdamStep:
     """One Adam step of ``optimiser``: `apply` given the gradients, or call it with a loss (autograd).
 
-    Bit-identical to ``optimiser.zero_grad(); loss.backward(); optimiser.step()`` for an optimiser with
-    one parameter group and default options (float learning rate and betas), on the CPU. Parameters'
-    ``.grad`` are left untouched (they are never read: the optimiser is only stepped through here).
+    Bit-identical to ``optimiser.zero_grad(); loss.backward(); optimiser.step()`` for an optimiser made
+    by `adam` (one parameter group, default options, fused, float learning rate and betas), on the CPU.
+    Parameters' ``.grad`` are left untouched (they are never read: the optimiser is only stepped
+    through here). A state dict loaded into the optimiser (a checkpoint) is stepped the same way,
+    whichever Adam path wrote it.
     """
 
     def __init__(self, optimiser: torch.optim.Adam) -> None:
         if len(optimiser.param_groups) != 1:
             raise ValueError("AdamStep needs an optimiser with exactly one parameter group")
         group = optimiser.param_groups[0]
-        odd = {k: group.get(k) for k, v in _ADAM_DEFAULTS.items() if group.get(k, v) != v}
+        odd = {k: group.get(k) for k, v in _ADAM_OPTIONS.items() if group.get(k, v) != v}
         if odd or not isinstance(group["lr"], float):
-            raise ValueError(f"AdamStep reproduces Adam's default options only; this optimiser has {odd or group}")
+            raise ValueError("AdamStep reproduces Adam's default options with fused=True (tips.training.adam) "
+                             f"only; this optimiser has {odd or group}")
         self.optimiser = optimiser
         self.group = group
         self.params: list[torch.Tensor] = list(group["params"])
@@ -74,34 +83,24 @@ class AdamStep:
     @torch.no_grad()
     def apply(self, grads: Sequence[torch.Tensor]) -> None:
         """Adam's update with ``grads`` (one per parameter, in the optimiser's order)."""
-        self._update(*self._state(), list(grads), one_count=False)
+        self._update(*self._state(), list(grads))
 
     def stepper(self) -> Callable[[list[torch.Tensor]], None]:
         """`apply` with the optimiser's state looked up once: for a loop of steps in which nothing else
         touches the optimiser (loading a state dict replaces the tensors it holds). Call it without
         autograd recording (``torch.no_grad``)."""
-        steps, avgs, squares = self._state()
-        one_count = len({s.item() for s in steps}) == 1  # they stay equal: every step updates them all
-        return lambda grads: self._update(steps, avgs, squares, grads, one_count)
+        state = self._state()
+        return lambda grads: self._update(*state, grads)
 
     def _update(self, steps: list[torch.Tensor], avgs: list[torch.Tensor], squares: list[torch.Tensor],
-                grads: list[torch.Tensor], one_count: bool) -> None:
-        """The update on state already looked up; ``one_count``: every parameter has taken as many steps
-        (so one step count is read for all)."""
+                grads: list[torch.Tensor]) -> None:
+        """The update on state already looked up (what `torch.optim.adam._fused_adam` does on the CPU)."""
         group = self.group
-        lr, eps = group["lr"], group["eps"]
         beta1, beta2 = group["betas"]
         torch._foreach_add_(steps, 1)
-        torch._foreach_lerp_(avgs, grads, 1 - beta1)
-        torch._foreach_mul_(squares, beta2)
-        torch._foreach_addcmul_(squares, grads, grads, 1 - beta2)
-        counts = [steps[0].item()] * len(steps) if one_count else [s.item() for s in steps]
-        step_size = [(lr / (1 - beta1 ** n)) * -1 for n in counts]
-        correction = [(1 - beta2 ** n) ** 0.5 for n in counts]
-        denominator = torch._foreach_sqrt(squares)
-        torch._foreach_div_(denominator, correction)
-        torch._foreach_add_(denominator, eps)
-        torch._foreach_addcdiv_(self.params, avgs, denominator, step_size)
+        torch._fused_adam_(self.params, grads, avgs, squares, [], steps, amsgrad=False, lr=group["lr"],
+                           beta1=beta1, beta2=beta2, weight_decay=0.0, eps=group["eps"], maximize=False,
+                           grad_scale=None, found_inf=None)
 
 
 def mlp_forward(net: nn.Sequential, x: torch.Tensor) -> torch.Tensor:

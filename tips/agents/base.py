@@ -11,7 +11,7 @@ import torch
 from tips.buffers import ArrayBuffer
 from tips.models import ContinuousPolicy, DiscretePolicy, seeded
 from tips.tasks import Task
-from tips.training import AdamStep
+from tips.training import AdamStep, adam
 
 Action = Any  # int for a discrete task, float32 array for a continuous one
 
@@ -55,7 +55,7 @@ class PolicyLearner:
         self.task = task
         self.rng = rng
         self.net = policy_network(task, seed)
-        self.optimiser = torch.optim.Adam(self.net.parameters(), lr=task.policy_lr)
+        self.optimiser = adam(self.net.parameters(), task.policy_lr)
         self._adam = AdamStep(self.optimiser)
         self.demos = ArrayBuffer({"obs": (task.obs_dim,), "action": task.action_shape},
                                  capacity=task.demo_buffer_size)

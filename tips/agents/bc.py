@@ -23,6 +23,7 @@ import torch
 
 from tips.agents.base import agent_seeds, policy_network
 from tips.tasks import Task
+from tips.training import adam
 
 
 class BCPolicy:
@@ -77,7 +78,7 @@ def train_bc(task: Task, obs: np.ndarray, actions: np.ndarray, epochs: int, seed
     rng = np.random.Generator(np.random.PCG64(batch_seed))
     bc = BCPolicy.untrained(task, init_seed)
     net = bc.net
-    optimiser = torch.optim.Adam(net.parameters(), lr=task.policy_lr)
+    optimiser = adam(net.parameters(), task.policy_lr)
     x = torch.as_tensor(np.asarray(obs, dtype=np.float32).reshape(len(obs), task.obs_dim))
     y = as_targets(task, actions)
 

@@ -40,6 +40,7 @@ from torch import nn
 from tips.agents.base import agent_seeds
 from tips.models import mlp, seeded
 from tips.tasks import Task
+from tips.training import adam
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,7 @@ class DiscriminatorTrainer:
                else np.ones(task.obs_dim, dtype=np.float32))
         with seeded(init_seed):
             self.net = Discriminator(task, config.disc_layers, mean, std)
-        self.optimiser = torch.optim.Adam(self.net.parameters(), lr=config.disc_lr)
+        self.optimiser = adam(self.net.parameters(), config.disc_lr)
 
     def update(self, policy_obs: np.ndarray, policy_actions: np.ndarray, steps: int | None = None) -> dict[str, float]:
         """``steps`` BCE steps on expert vs policy batches; loss and accuracies of the last step."""
