@@ -7,11 +7,14 @@
    this process, on one study store) and the same work without runner or store (for every
    condition the same agent, simulated teacher, environment seeds and number of episodes, read
    from the first run, with the policy evaluations, but no SQLite, no checkpoints, no progress),
-   one right after the other, the runner first on every other set, after an untimed warm-up of both
-   (one episode per condition of each task's first set); the bare returns are checked
-   against the stored ones, so both did exactly the same work. Measured next to each other, the
-   two see the same machine: a slower or faster stretch of it (on these shared machines the same
-   work varies by 5-10 % over minutes) falls on both;
+   one right after the other, the runner first on every other set and repeat, after an untimed
+   warm-up of both (one episode per condition of each task's first set); the bare returns are
+   checked against the stored ones, so both did exactly the same work. Measured next to each
+   other, the two see the same machine: a slower or faster stretch of it (on these shared machines
+   the same work varies by 5-40 % over minutes) falls on both. The pair runs ``--repeats`` times
+   (each runner repeat on a store of its own) and each side's fastest run of a set counts, as
+   timeit takes the fastest: a slower repeat measures what else the machine was doing, and the
+   runner's own costs (SQLite, checkpoints, fsync) are in every one of its repeats;
 3. ratio runner / bare (bar: at most 1.05): the runner's sets plus what ``study simulate`` costs
    around them (its wall time with one worker less the time its sets took, from the store's
    attempt times: start-up, checks, pool, finish), over the bare sets plus what a process that
@@ -26,7 +29,7 @@
    side-by-side store's too.
 
     python -m benchmarks.runner [--protocol protocols/tips-corl2020.yaml] [--workers 1,2]
-                                [--executors process,ray] [--runs process:1,process:2,ray:2]
+                                [--executors process,ray] [--runs process:1,process:2,ray:2] [--repeats 2]
 
 Exits 1 when a bar fails: the ratio, the wall time, equal data for every run, the replay matching
 the store. Timings depend on the machine (and on whatever else runs on it).
@@ -161,9 +164,13 @@ def main() -> int:
     parser.add_argument("--workers", default="1,2")
     parser.add_argument("--executors", default="process,ray", help="comma-separated: process, ray")
     parser.add_argument("--runs", help="instead of every executor x worker count: e.g. process:1,process:2,ray:2")
+    parser.add_argument("--repeats", type=int, default=2,
+                        help="runs of each set's runner/bare pair side by side; each side's fastest counts")
     parser.add_argument("--keep", type=Path, help="keep the data directories under this folder")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("runner.json"))
     args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, not {args.repeats}")
     common.single_thread()
     protocol = load_protocol(args.protocol)
     base = args.keep or Path(tempfile.mkdtemp(prefix="study-bench-"))
@@ -181,28 +188,32 @@ def main() -> int:
     for r in tables["episodes"].sort_values(["participant", "task", "condition", "episode"]).to_dict("records"):
         stored.setdefault((r["participant"], r["task"]), {}).setdefault(r["condition"], []).append(r["return"])
     n_steps_db = len(tables["steps"])
-    side = base / "side-by-side"
-    Store(side).close()  # as `study simulate` makes the store before its jobs
+    sides = [base / ("side-by-side" if r == 0 else f"side-by-side-{r + 1}") for r in range(args.repeats)]
+    for side in sides:
+        Store(side).close()  # as `study simulate` makes the store before its jobs
     warm_up(protocol, args.protocol, base / "warm-up", stored)
-    per_set, steps, mismatches = [], 0, []
+    per_set, repeats, steps, mismatches = [], [], 0, []
     for i, (pid, task) in enumerate(protocol.sets()):
         stored.setdefault((pid, task), {}).setdefault(PRACTICE, [])
-        order = ("runner", "bare") if i % 2 == 0 else ("bare", "runner")
-        took = {}
-        for what in order:
-            t0 = time.perf_counter()
-            if what == "runner":
-                simulate_in_worker(str(args.protocol), str(side), pid, task, None, False)
-            else:
-                s, m = bare_participant(protocol, pid, stored[(pid, task)], task)
-                steps, mismatches = steps + s, mismatches + m
-            took[what] = time.perf_counter() - t0
-        per_set.append((task, took["runner"], took["bare"]))
+        took: dict[str, list[float]] = {"runner": [], "bare": []}
+        for r, side in enumerate(sides):
+            order = ("runner", "bare") if (i + r) % 2 == 0 else ("bare", "runner")
+            for what in order:
+                t0 = time.perf_counter()
+                if what == "runner":
+                    simulate_in_worker(str(args.protocol), str(side), pid, task, None, False)
+                else:
+                    s, m = bare_participant(protocol, pid, stored[(pid, task)], task)
+                    if r == 0:
+                        steps, mismatches = steps + s, mismatches + m
+                took[what].append(time.perf_counter() - t0)
+        per_set.append((task, min(took["runner"]), min(took["bare"])))
+        repeats.append({"task": task, "participant": pid, **took})
     runner_sets = sum(r for _, r, _ in per_set)
     bare = sum(b for _, _, b in per_set)
     reference = common.data_digests(first)
     same = {k: common.data_digests(base / f"{k[0]}-workers-{k[1]}") == reference for k in timings}
-    same_side = common.data_digests(side) == reference
+    same_side = all(common.data_digests(side) == reference for side in sides)
     size = (first / "study.db").stat().st_size
     checkpoints = sum(p.stat().st_size for p in (first / "checkpoints").rglob("*") if p.is_file())
     n = len(protocol.sets())
@@ -230,7 +241,8 @@ def main() -> int:
                           f"{(runner_sets + around) / bare:.3f}"])
         side_rows.append(["the same, bare + its process start", f"{runner_sets + around:.1f}",
                           f"{bare + bare_start:.1f}", f"**{ratio:.3f}**"])
-    print("\nside by side, set after set (runner: the pool job in this process, on one store):")
+    print(f"\nside by side, set after set, {args.repeats} time(s), each side's fastest of them "
+          "(runner: the pool job in this process, on one store per repeat):")
     print(common.table(["sets", "runner s", "bare s", "runner / bare"], side_rows))
     interval = None
     if around is not None:
@@ -244,7 +256,7 @@ def main() -> int:
                        f"{', '.join(mismatches) or 'none'})", not mismatches)]
     bars += [common.Bar(f"{e} with {w} workers stores the same data as {label}", same[(e, w)])
              for e, w in timings if (e, w) != first_key]
-    bars.append(common.Bar(f"the side-by-side runner stores the same data as {label}", same_side))
+    bars.append(common.Bar(f"the side-by-side runner stores the same data as {label} (every repeat)", same_side))
     if ratio is not None:
         bars.append(common.Bar(f"runner (its sets + study simulate around them) / bare (its sets + its process "
                                f"start) = {ratio:.4f} <= {GOAL}", ratio <= GOAL))
@@ -260,6 +272,7 @@ def main() -> int:
                                  "simulate_around_sets_seconds": around, "bare_start_seconds": bare_start,
                                  "ratio_without_bare_start": None if around is None else (runner_sets + around) / bare,
                                  "per_set": [{"task": t, "runner": r, "bare": b} for t, r, b in per_set],
+                                 "repeats": args.repeats, "per_set_repeats": repeats,
                                  "ratio": ratio, "ratio_interval_95": interval,
                                  "whole_run_ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
                                  "db_bytes": size, "db_bytes_per_set": size / n,
