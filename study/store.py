@@ -327,16 +327,17 @@ class Store:
         if self.db.in_transaction:
             yield self.db
             return
+        # BEGIN inside the try: a Ctrl-C or SIGTERM (KeyboardInterrupt) that lands just after it must
+        # roll back too, or the interrupted run's last writes (its session marked interrupted) would
+        # join that open transaction as nested ones and never commit
         try:
             self.db.execute("BEGIN IMMEDIATE")
-        except sqlite3.OperationalError as exc:
-            raise self._write_error(exc) from None
-        try:
             yield self.db
             self.db.execute("COMMIT")
         except BaseException as exc:
-            with contextlib.suppress(sqlite3.Error):  # SQLite may have rolled back already (a full disk)
-                self.db.execute("ROLLBACK")
+            if self.db.in_transaction:
+                with contextlib.suppress(sqlite3.Error):  # SQLite may have rolled back already (a full disk)
+                    self.db.execute("ROLLBACK")
             if isinstance(exc, sqlite3.OperationalError):
                 raise self._write_error(exc) from None
             raise

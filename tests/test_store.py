@@ -46,6 +46,37 @@ def test_finished_episode_is_committed_once_with_its_evaluation(tmp_path: Path) 
                              participant_stopped=None, timing={}, evaluation=None)
 
 
+class _InterruptedAfterBegin:
+    """The store's SQLite connection, where a Ctrl-C lands just after the next BEGIN returns."""
+
+    def __init__(self, db: sqlite3.Connection) -> None:
+        self.db = db
+
+    def execute(self, sql: str, *args: object) -> sqlite3.Cursor:
+        cursor = self.db.execute(sql, *args)
+        if sql.startswith("BEGIN"):
+            raise KeyboardInterrupt
+        return cursor
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.db, name)
+
+
+def test_an_interrupt_just_after_begin_leaves_no_open_transaction(tmp_path: Path) -> None:
+    """The session of a run stopped by Ctrl-C is marked interrupted on disk, wherever the signal lands."""
+    store, session = make_store(tmp_path)
+    real = store.db
+    store.db = _InterruptedAfterBegin(real)
+    with pytest.raises(KeyboardInterrupt):
+        store.log_event(session, "never written")
+    store.db = real
+    assert not real.in_transaction
+    store.end_session(session, "interrupted")  # what the run does on its way out
+    db = open_readonly(tmp_path)
+    assert db.execute("SELECT status FROM sessions WHERE id = ?", (session,)).fetchone()[0] == "interrupted"
+    assert db.execute("SELECT COUNT(*) FROM events WHERE kind = 'never written'").fetchone()[0] == 0
+
+
 def test_steps_are_flushed_during_an_episode(tmp_path: Path) -> None:
     store, session = make_store(tmp_path, flush_seconds=0.0)
     ep = store.begin_episode(EpisodeKey(1, "cartpole", 1, "a", 0), 7, False, session)
