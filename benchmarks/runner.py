@@ -192,7 +192,7 @@ def main() -> int:
     for side in sides:
         Store(side).close()  # as `study simulate` makes the store before its jobs
     warm_up(protocol, args.protocol, base / "warm-up", stored)
-    per_set, repeats, steps, mismatches = [], [], 0, []
+    per_set, repeat_times, steps, mismatches = [], [], 0, []
     for i, (pid, task) in enumerate(protocol.sets()):
         stored.setdefault((pid, task), {}).setdefault(PRACTICE, [])
         took: dict[str, list[float]] = {"runner": [], "bare": []}
@@ -208,7 +208,7 @@ def main() -> int:
                         steps, mismatches = steps + s, mismatches + m
                 took[what].append(time.perf_counter() - t0)
         per_set.append((task, min(took["runner"]), min(took["bare"])))
-        repeats.append({"task": task, "participant": pid, **took})
+        repeat_times.append({"task": task, "participant": pid, **took})
     runner_sets = sum(r for _, r, _ in per_set)
     bare = sum(b for _, _, b in per_set)
     reference = common.data_digests(first)
@@ -272,7 +272,7 @@ def main() -> int:
                                  "simulate_around_sets_seconds": around, "bare_start_seconds": bare_start,
                                  "ratio_without_bare_start": None if around is None else (runner_sets + around) / bare,
                                  "per_set": [{"task": t, "runner": r, "bare": b} for t, r, b in per_set],
-                                 "repeats": args.repeats, "per_set_repeats": repeats,
+                                 "repeats": args.repeats, "per_set_repeats": repeat_times,
                                  "ratio": ratio, "ratio_interval_95": interval,
                                  "whole_run_ratio_1_worker": timings.get(("process", 1), float("nan")) / bare,
                                  "db_bytes": size, "db_bytes_per_set": size / n,
