@@ -157,7 +157,7 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
     settings = fit.Settings(budget=2, seed=1, people=2, people_teaching=2, teleop_episodes=1, horizon=3)
     start = {**space.PERCEPTION_START, "reaction_delay": 5, "dead_band_scale": 2.0, "spread": 0.1}
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/teaching/dcoach", "teaching", "cartpole", {}, "dcoach",
-                  people, settings, cap=50, start=start)
+                  people, settings, cap=50, start=start, also=({"min_episodes": 7, "patience": 9},))
     result = fit.run_study(job)
     assert result.trials == 2 and set(result.values) == set(people)
     assert result.values["teleop_return/teleop_action"] < 10.0  # teleoperation was simulated (10: target missing)
@@ -166,6 +166,19 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
     first = optuna.load_study(study_name=job.name, storage=job.storage).trials[0].params
     assert (first["reaction_delay"], first["dead_band_scale"], first["spread"]) == (5, 2.0, 0.1)
     assert first["min_episodes"] == space.TEACHING_START["min_episodes"]
+    second = optuna.load_study(study_name=job.name, storage=job.storage).trials[1].params
+    assert (second["min_episodes"], second["patience"], second["reaction_delay"]) == (7, 9, 5)  # the start, changed
+    assert second["thinning"] == space.TEACHING_START["thinning"]
+    with pytest.raises(UsageError, match="also"):  # other starts: another study, never resumed into
+        fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people, settings, 50,
+                              start=start, also=({"min_episodes": 8},)))
+
+
+def test_the_stop_rule_start_never_stops_before_the_fewest_episodes_any_person_taught() -> None:
+    assert space.stop_rule_start([12.0, 4.0, 50.0, 8.0], 50) == {"min_episodes": 4}
+    assert space.stop_rule_start([50.0, 50.0, 50.0], 50) == {"min_episodes": 50, "patience": 50}  # nobody gave up
+    assert space.stop_rule_start([0.0, 3.0], 50) == {"min_episodes": 1}  # within the search range
+    assert space.stop_rule_start([], 50) == {}
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,10 @@ Stages, per task of the people's store:
    ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
    teaches with the same drawn parameters, so their teleoperation constrains how they teach (fixing
    the perception first would leave the teaching parameters able only to lower the feedback a
-   person's perception allows). Runs are whole (to the teacher's own stop or the people's cap) on
-   both sides unless ``horizon`` cuts them (a cut run cannot show how long people teach);
+   person's perception allows). Two starts are enqueued: the perception fit with `space.TEACHING_START`,
+   and the same with the stop rule the people's episode counts give (`space.stop_rule_start`). Runs
+   are whole (to the teacher's own stop or the people's cap) on both sides unless ``horizon`` cuts
+   them (a cut run cannot show how long people teach);
 3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation);
 4. the NASA-TLX response model (per task): bounded least squares of the people's mean rating per
    condition and subscale on the simulated experiences (feedback rate, returns seen, failures seen,
@@ -60,7 +62,8 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 3  # 2: joint perception and teaching studies on whole runs; 3: a press's duration
+OBJECTIVE_VERSION = 4  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+# 4: teaching studies also start from the stop rule the people's episode counts give
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -91,6 +94,7 @@ class Job:
     settings: Settings
     cap: int
     start: dict[str, Any] = field(default_factory=dict)  # the first trial's values (default: the stage's start)
+    also: tuple[dict[str, Any], ...] = ()  # more trials enqueued after the first: changes to its values
 
 
 @dataclass
@@ -167,8 +171,9 @@ def run_study(job: Job) -> StudyResult:
                          f"{differ}; give --out another path (or remove that file) to fit afresh")
     if not study.trials:
         study.set_user_attr("objective", made_of)
-        study.enqueue_trial({k: min(max(v, p.low), p.high) if (p := _param(params, k)) else v
-                             for k, v in start.items()})
+        for values in (start, *({**start, **change} for change in job.also)):
+            study.enqueue_trial({k: min(max(v, p.low), p.high) if (p := _param(params, k)) else v
+                                 for k, v in values.items()})
 
     def profile_for(values: dict[str, Any]) -> dict[str, Any]:
         mine = space.profile_of(values, params, varied)
@@ -198,7 +203,8 @@ def objective_of(job: Job) -> dict[str, Any]:
     """What a study's losses depend on, apart from the budget: resuming is only sound when it is equal."""
     s = job.settings
     return {"version": OBJECTIVE_VERSION, "stage": job.stage, "task": job.task, "overrides": job.overrides,
-            "unit": job.unit, "cap": job.cap, "seed": s.seed, "people": s.people,
+            "unit": job.unit, "cap": job.cap, "also": [dict(sorted(a.items())) for a in job.also],
+            "seed": s.seed, "people": s.people,
             "people_teaching": s.people_teaching, "teleop_episodes": s.teleop_episodes, "horizon": s.horizon,
             "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())}}
 
@@ -220,6 +226,11 @@ def _param(params: tuple[space.Param, ...], name: str) -> space.Param | None:
 def _people_targets(values: pd.DataFrame, task: str, wanted: Callable[[str], bool]) -> dict[str, tuple[float, float]]:
     summary = targets.summarise(values[values["task"] == task])
     return {r.target: (float(r.mean), float(r.sd)) for r in summary.itertuples() if wanted(r.target)}
+
+
+def _episode_counts(values: pd.DataFrame, task: str, method: str) -> list[float]:
+    """The people's episodes taught with ``method`` on ``task``, one per set (`targets.per_set` values)."""
+    return values[(values["task"] == task) & (values["target"] == f"episodes/{method}")]["value"].tolist()
 
 
 def _cut(episodes: pd.DataFrame, horizon: int | None) -> pd.DataFrame:
@@ -352,7 +363,8 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     jobs = [Job(url, f"{t}/teaching/{m}", "teaching", t, overrides[t], m,
                 _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}" or (
                     x.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and x.endswith(f"/{m}"))),
-                settings, cap, start=perception[(t, sp)].params)
+                settings, cap, start=perception[(t, sp)].params,
+                also=tuple(a for a in [space.stop_rule_start(_episode_counts(cut, t, m), cap)] if a))
             for t in tasks for m, sp in METHOD_SPACE.items()]
     say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r

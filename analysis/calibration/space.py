@@ -11,6 +11,7 @@ clipped to the search range.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,6 +71,16 @@ PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_proba
                     "spread": 0.3}
 TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10, "patience": 5,
                   "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3}
+
+
+def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, int]:
+    """A second start of a teaching study, its stop rule read off the people's episodes taught: never
+    before the fewest any of them taught, and, where every one of them taught to the cap, never giving up
+    (patience: the cap). Empty without counts."""
+    if len(counts) == 0:
+        return {}
+    fewest = int(min(max(round(min(counts)), 1), cap))
+    return {"min_episodes": fewest, "patience": cap} if fewest >= cap else {"min_episodes": fewest}
 
 
 def profile_of(values: dict[str, Any], params: tuple[Param, ...], varied: tuple[str, ...]) -> dict[str, Any]:
