@@ -121,9 +121,16 @@ def test_a_spread_becomes_a_range_within_the_search_bounds() -> None:
     p = space.Param("reaction_delay", "int", 0, 10)
     assert p.spread(4, 0.5) == [2, 6] and p.spread(8, 0.5) == [4, 10]
     prof = space.profile_of({**space.PERCEPTION_START, "reaction_delay": 0}, space.PERCEPTION,
-                            space.PERCEPTION_VARIED)
+                            {"spread": space.PERCEPTION_VARIED})
     assert "reaction_delay" not in prof["variation"]  # 0 +- 30 % is no range
     assert prof["variation"]["dead_band_scale"] == pytest.approx([0.7, 1.3])
+    params = (*space.PERCEPTION, *space.teaching_params(50))
+    values = {**space.PERCEPTION_START, **space.TEACHING_START, "min_episodes": 40, "stop_spread": 0.1}
+    prof = space.profile_of(values, params, {"spread": space.PERCEPTION_VARIED, "stop_spread": space.STOP_VARIED})
+    assert prof["variation"]["min_episodes"] == [36, 44]  # each group by its own spread
+    assert prof["variation"]["dead_band_scale"] == pytest.approx([0.7, 1.3])
+    assert "min_episodes" not in space.profile_of({**values, "stop_spread": 0.0}, params, {
+        "stop_spread": space.STOP_VARIED})["variation"]
 
 
 def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -> None:
@@ -175,9 +182,12 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
 
 
 def test_the_stop_rule_start_never_stops_before_the_fewest_episodes_any_person_taught() -> None:
-    assert space.stop_rule_start([12.0, 4.0, 50.0, 8.0], 50) == {"min_episodes": 4}
-    assert space.stop_rule_start([50.0, 50.0, 50.0], 50) == {"min_episodes": 50, "patience": 50}  # nobody gave up
-    assert space.stop_rule_start([0.0, 3.0], 50) == {"min_episodes": 1}  # within the search range
+    start = space.stop_rule_start([12.0, 4.0, 8.0], 50)
+    assert start == {"min_episodes": 4, "stop_spread": pytest.approx(math.sqrt(3) * 4.0 / 8.0)}
+    assert space.stop_rule_start([50.0, 50.0, 50.0], 50) == {  # nobody gave up, nobody differed
+        "min_episodes": 50, "patience": 50, "stop_spread": 0.0}
+    assert space.stop_rule_start([4.0, 50.0], 50)["stop_spread"] == space.STOP_SPREAD.high  # within its range
+    assert space.stop_rule_start([0.0, 3.0], 50)["min_episodes"] == 1
     assert space.stop_rule_start([], 50) == {}
 
 

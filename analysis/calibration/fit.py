@@ -63,7 +63,7 @@ from tips.teachers.tlx import (
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
 OBJECTIVE_VERSION = 4  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
-# 4: teaching studies also start from the stop rule the people's episode counts give
+# 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -152,10 +152,11 @@ def run_study(job: Job) -> StudyResult:
     sim = simulate.TaskSimulator(task, job.settings.seed)
     base = {"action_model": "perceived"}
     if job.stage == "perception":
-        params, varied, start = space.PERCEPTION, space.PERCEPTION_VARIED, space.PERCEPTION_START
+        params, start = space.PERCEPTION, space.PERCEPTION_START
+        varied = {"spread": space.PERCEPTION_VARIED}
     else:
         params = (*space.PERCEPTION, *space.teaching_params(job.cap))
-        varied = (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED)
+        varied = {"spread": (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED), "stop_spread": space.STOP_VARIED}
         start = {**space.PERCEPTION_START, **space.TEACHING_START}
     start = {**start, **job.start}
     sampler = optuna.samplers.TPESampler(seed=job.settings.seed + stable_hash(job.name) % 100_000,
@@ -182,7 +183,8 @@ def run_study(job: Job) -> StudyResult:
 
     def objective(trial: Any) -> float:
         values = {p.name: p.suggest(trial) for p in params}
-        values["spread"] = space.SPREAD.suggest(trial)
+        for spread in varied:
+            values[spread] = space.SPREADS[spread].suggest(trial)
         loss, parts = _loss(job.people, _simulate(job, sim, profile_for(values)))
         for target, part in parts.items():
             trial.set_user_attr(target, part)
@@ -217,7 +219,7 @@ def open_storage(url: str) -> Any:
 
 
 def _param(params: tuple[space.Param, ...], name: str) -> space.Param | None:
-    for p in (*params, space.SPREAD):
+    for p in (*params, *space.SPREADS.values()):
         if p.name == name:
             return p
     return None

@@ -3,9 +3,11 @@
 Perception and motor parameters (`PERCEPTION`) are first fitted per task and feedback space on the
 teleoperation targets alone; from there they are fitted again together with the teaching
 parameters (`teaching_params`: how much feedback a person gives over episodes and when they stop),
-per task and method, on the teleoperation and the teaching targets. A study has one relative
-``spread``: a varied field's range between people is ``centre * (1 - spread) .. centre * (1 + spread)``,
-clipped to the search range.
+per task and method, on the teleoperation and the teaching targets. A varied field's range between
+people is ``centre * (1 - spread) .. centre * (1 + spread)``, clipped to the search range, with one
+relative spread per group of fields: ``spread`` for perception and engagement, ``stop_spread`` for
+the stop rule (how long people persist need not vary as much as how they perceive: every 2020
+participant taught Reacher to the cap).
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -62,31 +66,41 @@ def teaching_params(cap: int) -> tuple[Param, ...]:
     )
 
 
-TEACHING_VARIED = ("engagement", "min_episodes", "patience")
+TEACHING_VARIED = ("engagement",)
+STOP_VARIED = ("min_episodes", "patience")
 SPREAD = Param("spread", "float", 0.0, 0.9)
+STOP_SPREAD = Param("stop_spread", "float", 0.0, 0.9)
+SPREADS = {p.name: p for p in (SPREAD, STOP_SPREAD)}
 
 # Where every trial of a fresh study starts (the first trial is enqueued): near today's teacher.
 PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_probability": 0.8,
                     "error_probability": 0.05, "decision_interval": 1, "press_steps": 1,
                     "spread": 0.3}
 TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10, "patience": 5,
-                  "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3}
+                  "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3, "stop_spread": 0.3}
 
 
-def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, int]:
+def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, float]:
     """A second start of a teaching study, its stop rule read off the people's episodes taught: never
-    before the fewest any of them taught, and, where every one of them taught to the cap, never giving up
-    (patience: the cap). Empty without counts."""
+    before the fewest any of them taught; their relative spread as a uniform range's (sqrt(3) sd / mean);
+    and, where every one of them taught to the cap, never giving up (patience: the cap). Empty without
+    counts."""
     if len(counts) == 0:
         return {}
-    fewest = int(min(max(round(min(counts)), 1), cap))
-    return {"min_episodes": fewest, "patience": cap} if fewest >= cap else {"min_episodes": fewest}
+    c = np.asarray(counts, dtype=float)
+    fewest = int(min(max(round(c.min()), 1), cap))
+    relative = math.sqrt(3) * float(c.std(ddof=1)) / float(c.mean()) if len(c) > 1 and c.mean() > 0 else 0.0
+    start: dict[str, float] = {"min_episodes": fewest,
+                               "stop_spread": min(max(relative, STOP_SPREAD.low), STOP_SPREAD.high)}
+    return {**start, "patience": cap} if fewest >= cap else start
 
 
-def profile_of(values: dict[str, Any], params: tuple[Param, ...], varied: tuple[str, ...]) -> dict[str, Any]:
-    """``{"teacher": ..., "variation": ...}`` from one trial's values (``spread`` among them)."""
+def profile_of(values: dict[str, Any], params: tuple[Param, ...], varied: dict[str, tuple[str, ...]]
+               ) -> dict[str, Any]:
+    """``{"teacher": ..., "variation": ...}`` from one trial's values; ``varied``: per spread (its name
+    among the values) the fields it varies."""
     teacher = {p.name: values[p.name] for p in params}
-    spread = float(values["spread"])
     by_name = {p.name: p for p in params}
-    variation = {name: by_name[name].spread(float(teacher[name]), spread) for name in varied}
+    variation = {name: by_name[name].spread(float(teacher[name]), float(values[spread]))
+                 for spread, names in varied.items() for name in names}
     return {"teacher": teacher, "variation": {k: v for k, v in variation.items() if v[0] != v[1]}}
