@@ -84,6 +84,19 @@ def test_reacher_actions_are_limited_to_half_the_range() -> None:
     np.testing.assert_allclose(high, 0.5)
 
 
+def test_the_action_limit_clips_exactly_as_np_clip() -> None:
+    env = get_task("reacher").make_env()
+    low, high = env.action_space.low, env.action_space.high
+    values = np.array([[0.3, -0.9], [1e9, -1e9], [-0.0, 0.0], [0.5, -0.5], [np.nan, 0.2], [np.inf, -np.inf]])
+    rng = np.random.default_rng(0)
+    for a in [*values, *rng.normal(0, 1, (200, 2))]:
+        for dtype in (np.float32, np.float64):
+            got, want = env.action(a.astype(dtype)), np.clip(a.astype(dtype), low, high)
+            assert got.dtype == want.dtype
+            np.testing.assert_array_equal(got, want)
+            assert np.array_equal(np.signbit(got), np.signbit(want))
+
+
 def test_reacher_fingertip_feature_matches_the_simulator() -> None:
     task = get_task("reacher")
     env = task.make_env()

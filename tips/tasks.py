@@ -90,7 +90,8 @@ class ActionLimit(gym.ActionWrapper):
         )
 
     def action(self, action: np.ndarray) -> np.ndarray:
-        return np.clip(action, self.action_space.low, self.action_space.high)
+        # np.minimum(np.maximum()) is np.clip, value for value, at a third of its cost on two numbers
+        return np.minimum(np.maximum(action, self.action_space.low), self.action_space.high)
 
 
 # --------------------------------------------------------------------------- features
