@@ -135,7 +135,7 @@ def test_a_spread_becomes_a_range_within_the_search_bounds() -> None:
 
 def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -> None:
     people = {"teleop_return/teleop_action": (0.5, 0.1)}
-    settings = fit.Settings(budget=2, seed=1, people=2, teleop_episodes=1)
+    settings = fit.Settings(budget=2, seed=1, people=2, teleop_episodes=1, select=0)  # the best trial wins
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
                   "action", people, settings, cap=50)
     first = fit.run_study(job)
@@ -144,7 +144,7 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
     twin = fit.run_study(fit.Job(f"sqlite:///{tmp_path / 't.db'}", *list(vars(job).values())[1:]))
     assert twin.loss == first.loss and twin.profile == first.profile  # same seed, same data: same fit
     more = fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people,
-                                 fit.Settings(budget=3, seed=1, people=2, teleop_episodes=1), 50))
+                                 fit.Settings(budget=3, seed=1, people=2, teleop_episodes=1, select=0), 50))
     assert more.trials == 3 and more.loss <= first.loss  # resumed: one trial more, the best kept
     assert more.resumed == 2  # and it says how many trials its time does not include
     other = fit.Settings(budget=4, seed=1, people=2, teleop_episodes=2)  # another objective: never mixed in
@@ -153,6 +153,28 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
     with pytest.raises(UsageError, match="targets"):
         fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit,
                               {"teleop_return/teleop_action": (0.6, 0.1)}, settings, 50))
+
+
+def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_chosen(tmp_path: Path) -> None:
+    import optuna
+
+    people = {"teleop_return/teleop_action": (0.5, 0.1)}
+    settings = fit.Settings(budget=4, seed=1, people=2, teleop_episodes=1, select=2, select_people=2)
+    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
+                  "action", people, settings, cap=50)
+    assert (list(fit.fit_people(job)), list(fit.selection_people(job))) == ([1, 2], [3, 4])  # others
+    result = fit.run_study(job)
+    study = optuna.load_study(study_name=job.name, storage=job.storage)
+    best_two = sorted(study.trials, key=lambda t: (t.value, t.number))[:2]
+    judged = {t.number: study.user_attrs[f"selection/2/{t.number}"]["loss"] for t in best_two}
+    assert sorted(k for k in study.user_attrs if k.startswith("selection/")) == sorted(
+        f"selection/2/{n}" for n in judged)  # the best two only
+    assert any(judged[t.number] != t.value for t in best_two)  # simulated anew, not the trials' people
+    assert result.selected == min(best_two, key=lambda t: judged[t.number]).number
+    chosen = study.trials[result.selected]
+    assert (result.loss, result.trial_loss, result.params) == (judged[chosen.number], chosen.value, chosen.params)
+    again = fit.run_study(job)  # resumed: the stored judgements give the same choice
+    assert (again.selected, again.loss, again.profile) == (result.selected, result.loss, result.profile)
 
 
 def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_the_perception_fit(

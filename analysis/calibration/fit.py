@@ -20,6 +20,10 @@ Stages, per task of the people's store:
    episodes, minutes) of a check simulation of the fitted teachers, with no per-method or per-space
    constant; the between-person and answer noise from the people's residuals.
 
+A study's best trial on a few simulated people is partly its luckiest, so its best ``select`` trials are
+simulated again with ``select_people`` other people, and the best of them there is chosen (its loss
+there is the study's loss; ``select=0``: the best trial as it stands).
+
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
 SQLite storage file: running again with the same file resumes each study where it stopped (a
@@ -78,6 +82,8 @@ class Settings:
     teleop_episodes: int = 3  # per simulated person and trial
     horizon: int | None = None  # teaching episodes per person and trial, people's runs cut there too (None: whole)
     workers: int = 1
+    select: int = 3  # a study's best trials simulated again with ``select_people`` other people; the best then wins
+    select_people: int = 6
 
 
 @dataclass
@@ -105,8 +111,10 @@ class StudyResult:
     trials: int
     seconds: float
     values: dict[str, float]
-    params: dict[str, Any] = field(default_factory=dict)  # the best trial's values
+    params: dict[str, Any] = field(default_factory=dict)  # the chosen trial's values
     resumed: int = 0  # trials the storage held before this run (their time is not in ``seconds``)
+    selected: int | None = None  # the chosen trial's number
+    trial_loss: float | None = None  # its loss on the fit's own people (``loss``: on the selection's, if any)
 
 
 def _loss(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
@@ -128,11 +136,23 @@ def teaching_episodes(settings: Settings, cap: int) -> int:
     return cap if settings.horizon is None else min(settings.horizon, cap)
 
 
-def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any]) -> pd.DataFrame:
+def fit_people(job: Job) -> range:
+    """The simulated people of every trial of ``job``'s study."""
+    s = job.settings
+    return range(1, (s.people if job.stage == "perception" else s.people_teaching) + 1)
+
+
+def selection_people(job: Job) -> range:
+    """The simulated people the best trials are simulated again with: others than the trials'."""
+    first = fit_people(job).stop
+    return range(first, first + job.settings.select_people)
+
+
+def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], people: range) -> pd.DataFrame:
     s = job.settings
     rows: list[dict[str, Any]] = []
     teleop = SPACE_OF_TELEOP[job.unit if job.stage == "perception" else METHOD_SPACE[job.unit]]
-    for person in range(1, (s.people if job.stage == "perception" else s.people_teaching) + 1):
+    for person in people:
         params = draw_teacher(profile["teacher"], profile["variation"], s.seed, person)
         rows += sim.run(teleop, params, person, s.teleop_episodes, stop=False)
         if job.stage == "teaching":
@@ -185,7 +205,7 @@ def run_study(job: Job) -> StudyResult:
         values = {p.name: p.suggest(trial) for p in params}
         for spread in varied:
             values[spread] = space.SPREADS[spread].suggest(trial)
-        loss, parts = _loss(job.people, _simulate(job, sim, profile_for(values)))
+        loss, parts = _loss(job.people, _simulate(job, sim, profile_for(values), fit_people(job)))
         for target, part in parts.items():
             trial.set_user_attr(target, part)
         return loss
@@ -193,12 +213,29 @@ def run_study(job: Job) -> StudyResult:
     done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
     if done < job.settings.budget:
         study.optimize(objective, n_trials=job.settings.budget - done)
+    complete = sorted((t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE),
+                      key=lambda t: (float(t.value), t.number))
+    best, loss, parts = complete[0], float(complete[0].value), dict(complete[0].user_attrs)
+    if job.settings.select > 0 and job.settings.select_people > 0:
+        # the best of many trials on few simulated people is partly the luckiest: the best few are
+        # judged again on others, and the best of them there is chosen (and its loss there reported)
+        chosen = None
+        for t in complete[:job.settings.select]:
+            key = f"selection/{job.settings.select_people}/{t.number}"
+            if key not in study.user_attrs:  # stored, so that a resumed fit does not simulate it again
+                again, again_parts = _loss(job.people, _simulate(job, sim, profile_for(dict(t.params)),
+                                                                 selection_people(job)))
+                study.set_user_attr(key, {"loss": again, "parts": again_parts})
+            judged = study.user_attrs[key]
+            if chosen is None or judged["loss"] < chosen[1]:
+                chosen = (t, float(judged["loss"]), judged["parts"])
+        assert chosen is not None
+        best, loss, parts = chosen
     sim.close()
-    best = study.best_trial
-    return StudyResult(job.name, profile_for(dict(best.params)), float(best.value),
+    return StudyResult(job.name, profile_for(dict(best.params)), loss,
                        sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
-                       time.perf_counter() - started, {k: float(v) for k, v in best.user_attrs.items()},
-                       dict(best.params), done)
+                       time.perf_counter() - started, {k: float(v) for k, v in parts.items()},
+                       dict(best.params), done, best.number, float(best.value))
 
 
 def objective_of(job: Job) -> dict[str, Any]:
