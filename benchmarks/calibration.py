@@ -43,6 +43,13 @@ ROOT = Path(__file__).resolve().parents[1]
 HOUR = 3600.0
 
 
+def _chosen(study: dict[str, Any]) -> str:
+    """The chosen trial of a fit record's study and its own loss; '-' in records made before the selection."""
+    if study.get("selected") is None:
+        return "-"
+    return f"{study['selected']} ({study['trial_loss']:.3f})"
+
+
 def measure_order(measure: str) -> tuple[int, str, int]:
     """Finals first, then TIPS vs D-COACH, the curves by episode, BC."""
     if measure.endswith(" final"):
@@ -194,8 +201,9 @@ def main(argv: list[str] | None = None) -> int:
                            [(f"{fit_record['seconds']:.0f}", s["budget"], len(fit_record["studies"]), s["seed"],
                              s["workers"], f"{s['people']} / {s.get('people_teaching', s['people'])}",
                              "whole runs" if s["horizon"] is None else s["horizon"])]))
-        print("\n" + common.table(["study", "loss", "trials", "of them resumed", "seconds (this run)"],
-                                  [(x["name"], f"{x['loss']:.3f}", x["trials"], x.get("resumed", 0),
+        print("\n" + common.table(["study", "loss (selection's people)", "chosen trial (its loss on the fit's)",
+                                   "trials", "of them resumed", "seconds (this run)"],
+                                  [(x["name"], f"{x['loss']:.3f}", _chosen(x), x["trials"], x.get("resumed", 0),
                                     f"{x['seconds']:.0f}") for x in fit_record["studies"]]))
     else:
         print(f"no fit record at {args.fit_json}")

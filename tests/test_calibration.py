@@ -329,7 +329,9 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     again = yaml.safe_load(out.read_text())
     assert again["tasks"] == profile["tasks"]  # the complete studies resumed: the same fit
     assert set(again["calibration"]["resumed_trials"].values()) == {1}
-    assert {s["resumed"] for s in json.loads(out.with_suffix(".fit.json").read_text())["studies"]} == {1}
+    record = json.loads(out.with_suffix(".fit.json").read_text())["studies"]
+    assert {s["resumed"] for s in record} == {1}
+    assert {s["selected"] for s in record} == {0} and all(math.isfinite(s["trial_loss"]) for s in record)
     data = yaml.safe_load(DEMO.read_text())
     data["simulated"] = {"profile": out.name}
     (tmp_path / "proto.yaml").write_text(yaml.safe_dump(data))

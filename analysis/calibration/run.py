@@ -105,7 +105,7 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
     fit_json.write_text(json.dumps({
         "settings": result.profile["calibration"]["settings"], "seconds": result.seconds,
         "studies": [{"name": s.name, "loss": s.loss, "trials": s.trials, "resumed": s.resumed, "seconds": s.seconds,
-                     "parts": s.values}
+                     "selected": s.selected, "trial_loss": s.trial_loss, "parts": s.values}
                     for s in result.studies],
         "check": [{k: _plain(v) for k, v in row.items()} for row in result.check.to_dict(orient="records")],
     }, indent=1), encoding="utf-8")
