@@ -20,9 +20,9 @@ Stages, per task of the people's store:
    episodes, minutes) of a check simulation of the fitted teachers, with no per-method or per-space
    constant; the between-person and answer noise from the people's residuals.
 
-A study's best trial on a few simulated people is partly its luckiest, so its best ``select`` trials are
-simulated again with ``select_people`` other people, and the best of them there is chosen (its loss
-there is the study's loss; ``select=0``: the best trial as it stands).
+A study's best trial on a few simulated people is partly its luckiest, so its best few trials (3, a
+`Settings` field) are simulated again with other simulated people (6), and the best of them there is
+chosen; its loss there is the study's loss (with none to judge again: the best trial as it stands).
 
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
