@@ -219,23 +219,27 @@ def run_study(job: Job) -> StudyResult:
     if job.settings.select > 0 and job.settings.select_people > 0:
         # the best of many trials on few simulated people is partly the luckiest: the best few are
         # judged again on others, and the best of them there is chosen (and its loss there reported)
-        chosen = None
-        for t in complete[:job.settings.select]:
-            key = f"selection/{job.settings.select_people}/{t.number}"
-            if key not in study.user_attrs:  # stored, so that a resumed fit does not simulate it again
-                again, again_parts = _loss(job.people, _simulate(job, sim, profile_for(dict(t.params)),
-                                                                 selection_people(job)))
-                study.set_user_attr(key, {"loss": again, "parts": again_parts})
-            judged = study.user_attrs[key]
-            if chosen is None or judged["loss"] < chosen[1]:
-                chosen = (t, float(judged["loss"]), judged["parts"])
-        assert chosen is not None
-        best, loss, parts = chosen
+        finalists = complete[:job.settings.select]
+        judged = {t.number: _judge_again(job, study, sim, t, profile_for(dict(t.params))) for t in finalists}
+        best = min(finalists, key=lambda t: judged[t.number][0])
+        loss, parts = judged[best.number]
     sim.close()
     return StudyResult(job.name, profile_for(dict(best.params)), loss,
                        sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
                        time.perf_counter() - started, {k: float(v) for k, v in parts.items()},
                        dict(best.params), done, best.number, float(best.value))
+
+
+def _judge_again(job: Job, study: Any, sim: simulate.TaskSimulator, trial: Any, profile: dict[str, Any]
+                 ) -> tuple[float, dict[str, float]]:
+    """``trial``'s loss and its parts on the selection's people; kept in ``study``, so that a resumed fit
+    does not simulate it again."""
+    key = f"selection/{job.settings.select_people}/{trial.number}"
+    if key not in study.user_attrs:
+        loss, parts = _loss(job.people, _simulate(job, sim, profile, selection_people(job)))
+        study.set_user_attr(key, {"loss": loss, "parts": parts})
+    judged = study.user_attrs[key]
+    return float(judged["loss"]), {k: float(v) for k, v in judged["parts"].items()}
 
 
 def objective_of(job: Job) -> dict[str, Any]:
