@@ -224,8 +224,7 @@ def run_study(job: Job) -> StudyResult:
         best = min(finalists, key=lambda t: judged[t.number][0])
         loss, parts = judged[best.number]
     sim.close()
-    return StudyResult(job.name, profile_for(dict(best.params)), loss,
-                       sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials),
+    return StudyResult(job.name, profile_for(dict(best.params)), loss, len(complete),
                        time.perf_counter() - started, {k: float(v) for k, v in parts.items()},
                        dict(best.params), done, best.number, float(best.value))
 
