@@ -206,11 +206,40 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
 def test_the_stop_rule_start_never_stops_before_the_fewest_episodes_any_person_taught() -> None:
     start = space.stop_rule_start([12.0, 4.0, 8.0], 50)
     assert start == {"min_episodes": 4, "stop_spread": pytest.approx(math.sqrt(3) * 4.0 / 8.0)}
-    assert space.stop_rule_start([50.0, 50.0, 50.0], 50) == {  # nobody gave up, nobody differed
-        "min_episodes": 50, "patience": 50, "stop_spread": 0.0}
+    assert space.stop_rule_start([50.0, 50.0, 50.0], 50) == {"min_episodes": 50, "stop_spread": 0.0}
     assert space.stop_rule_start([4.0, 50.0], 50)["stop_spread"] == space.STOP_SPREAD.high  # within its range
     assert space.stop_rule_start([0.0, 3.0], 50)["min_episodes"] == 1
     assert space.stop_rule_start([], 50) == {}
+
+
+def test_where_every_person_taught_to_the_cap_the_stop_rule_is_fixed_there() -> None:
+    assert space.stop_rule_fixed([50.0, 50.0], 50) == {"min_episodes": 50, "patience": 50,
+                                                         "satisfied_return": space.TEACHING_NEVER_CONTENT,
+                                                         "satisfied_episodes": 1}
+    assert space.stop_rule_fixed([50.0, 49.0], 50) == {}  # one stopped early: the rule is searched
+    assert space.stop_rule_fixed([], 50) == {}
+
+
+def test_a_fixed_stop_rule_is_not_searched_and_every_simulated_person_teaches_to_the_cap(tmp_path: Path) -> None:
+    import optuna
+
+    cap = 3
+    people = {"teleop_return/teleop_action": (0.4, 0.1), "episodes/dcoach": (3.0, 0.0)}
+    settings = fit.Settings(budget=2, seed=1, people=2, people_teaching=2, teleop_episodes=1, select=1,
+                            select_people=2)
+    fixed = space.stop_rule_fixed([3.0, 3.0], cap)
+    start = {**space.PERCEPTION_START, "min_episodes": 1, "satisfied_return": 0.3}  # a start that would stop at 1
+    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/teaching/dcoach", "teaching", "cartpole", {}, "dcoach",
+                  people, settings, cap=cap, start=start, fixed=fixed)
+    result = fit.run_study(job)
+    trials = optuna.load_study(study_name=job.name, storage=job.storage).trials
+    assert all(not set(t.params) & {*fixed, "stop_spread"} for t in trials)  # searched: everything else
+    assert {k: result.profile["teacher"][k] for k in fixed} == fixed
+    assert not set(result.profile["variation"]) & set(fixed)
+    assert result.values["episodes/dcoach"] == 0.0  # every simulated person taught exactly the cap
+    with pytest.raises(UsageError, match="fixed"):  # a study made with another fixed rule is never resumed into
+        fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people, settings, cap,
+                              start=start))
 
 
 @pytest.fixture(scope="module")

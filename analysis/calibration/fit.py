@@ -11,7 +11,9 @@ Stages, per task of the people's store:
    teaches with the same drawn parameters, so their teleoperation constrains how they teach (fixing
    the perception first would leave the teaching parameters able only to lower the feedback a
    person's perception allows). Two starts are enqueued: the perception fit with `space.TEACHING_START`,
-   and the same with the stop rule the people's episode counts give (`space.stop_rule_start`). Runs
+   and the same with the stop rule the people's episode counts give (`space.stop_rule_start`); where
+   every person taught to the cap, the stop rule is instead fixed there (`space.stop_rule_fixed`: the
+   only rule with no spread between people) and the rest searched with one start. Runs
    are whole (to the teacher's own stop or the people's cap) on both sides unless ``horizon`` cuts
    them (a cut run cannot show how long people teach);
 3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation);
@@ -66,8 +68,9 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 4  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
-# 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give
+OBJECTIVE_VERSION = 5  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+# 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
+# 5: where every person taught to the cap, the stop rule is fixed there, not searched
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -101,6 +104,7 @@ class Job:
     cap: int
     start: dict[str, Any] = field(default_factory=dict)  # the first trial's values (default: the stage's start)
     also: tuple[dict[str, Any], ...] = ()  # more trials enqueued after the first: changes to its values
+    fixed: dict[str, Any] = field(default_factory=dict)  # teacher fields set, not searched (`space.stop_rule_fixed`)
 
 
 @dataclass
@@ -170,15 +174,18 @@ def run_study(job: Job) -> StudyResult:
     started = time.perf_counter()
     task = get_task(job.task, **job.overrides)
     sim = simulate.TaskSimulator(task, job.settings.seed)
-    base = {"action_model": "perceived"}
+    base = {"action_model": "perceived", **job.fixed}
     if job.stage == "perception":
         params, start = space.PERCEPTION, space.PERCEPTION_START
         varied = {"spread": space.PERCEPTION_VARIED}
     else:
-        params = (*space.PERCEPTION, *space.teaching_params(job.cap))
-        varied = {"spread": (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED), "stop_spread": space.STOP_VARIED}
+        params = tuple(p for p in (*space.PERCEPTION, *space.teaching_params(job.cap)) if p.name not in job.fixed)
+        stop_varied = tuple(f for f in space.STOP_VARIED if f not in job.fixed)
+        varied = {"spread": (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED),
+                  **({"stop_spread": stop_varied} if stop_varied else {})}
         start = {**space.PERCEPTION_START, **space.TEACHING_START}
-    start = {**start, **job.start}
+    searched = {p.name for p in params} | set(varied)
+    start = {k: v for k, v in {**start, **job.start}.items() if k in searched}
     sampler = optuna.samplers.TPESampler(seed=job.settings.seed + stable_hash(job.name) % 100_000,
                                          multivariate=True, n_startup_trials=min(6, job.settings.budget))
     study = optuna.create_study(study_name=job.name, storage=open_storage(job.storage), sampler=sampler,
@@ -246,6 +253,7 @@ def objective_of(job: Job) -> dict[str, Any]:
     s = job.settings
     return {"version": OBJECTIVE_VERSION, "stage": job.stage, "task": job.task, "overrides": job.overrides,
             "unit": job.unit, "cap": job.cap, "also": [dict(sorted(a.items())) for a in job.also],
+            "fixed": dict(sorted(job.fixed.items())),
             "seed": s.seed, "people": s.people,
             "people_teaching": s.people_teaching, "teleop_episodes": s.teleop_episodes, "horizon": s.horizon,
             "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())}}
@@ -397,6 +405,8 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     url = f"sqlite:///{storage}"
     open_storage(url)  # its tables are made here, once, before any worker opens it
     cut = targets.per_set(_cut(episodes, settings.horizon))
+    whole = targets.per_set(episodes)  # whether people taught to the cap is read off their whole runs
+    fixed = {(t, m): space.stop_rule_fixed(_episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
     jobs = [Job(url, f"{t}/perception/{sp}", "perception", t, overrides[t], sp,
                 _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}"), settings, cap)
             for t in tasks for sp in ("state", "action")]
@@ -406,7 +416,9 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
                 _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}" or (
                     x.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and x.endswith(f"/{m}"))),
                 settings, cap, start=perception[(t, sp)].params,
-                also=tuple(a for a in [space.stop_rule_start(_episode_counts(cut, t, m), cap)] if a))
+                also=() if fixed[(t, m)] else tuple(
+                    a for a in [space.stop_rule_start(_episode_counts(cut, t, m), cap)] if a),
+                fixed=fixed[(t, m)])
             for t in tasks for m, sp in METHOD_SPACE.items()]
     say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r

@@ -71,6 +71,7 @@ STOP_VARIED = ("min_episodes", "patience")
 SPREAD = Param("spread", "float", 0.0, 0.9)
 STOP_SPREAD = Param("stop_spread", "float", 0.0, 0.9)
 SPREADS = {p.name: p for p in (SPREAD, STOP_SPREAD)}
+TEACHING_NEVER_CONTENT = 10.0  # a satisfied_return no normalised return reaches
 
 # Where every trial of a fresh study starts (the first trial is enqueued): near today's teacher.
 PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_probability": 0.8,
@@ -82,17 +83,24 @@ TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episo
 
 def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, float]:
     """A second start of a teaching study, its stop rule read off the people's episodes taught: never
-    before the fewest any of them taught; their relative spread as a uniform range's (sqrt(3) sd / mean);
-    and, where every one of them taught to the cap, never giving up (patience: the cap). Empty without
-    counts."""
+    before the fewest any of them taught, and their relative spread as a uniform range's (sqrt(3) sd /
+    mean). Empty without counts."""
     if len(counts) == 0:
         return {}
     c = np.asarray(counts, dtype=float)
     fewest = int(min(max(round(c.min()), 1), cap))
     relative = math.sqrt(3) * float(c.std(ddof=1)) / float(c.mean()) if len(c) > 1 and c.mean() > 0 else 0.0
-    start: dict[str, float] = {"min_episodes": fewest,
-                               "stop_spread": min(max(relative, STOP_SPREAD.low), STOP_SPREAD.high)}
-    return {**start, "patience": cap} if fewest >= cap else start
+    return {"min_episodes": fewest, "stop_spread": min(max(relative, STOP_SPREAD.low), STOP_SPREAD.high)}
+
+
+def stop_rule_fixed(counts: Sequence[float], cap: int) -> dict[str, float]:
+    """Where every person taught to the cap, the one stop rule that gives what they did: teach to the cap
+    (never stop before it, so never give up and never content before it), the same for everyone. Fixed
+    rather than searched, since any rule that lets one simulated person stop early misses a target whose
+    spread between people is zero. Empty otherwise."""
+    if len(counts) == 0 or min(counts) < cap:
+        return {}
+    return {"min_episodes": cap, "patience": cap, "satisfied_return": TEACHING_NEVER_CONTENT, "satisfied_episodes": 1}
 
 
 def profile_of(values: dict[str, Any], params: tuple[Param, ...], varied: dict[str, tuple[str, ...]]
