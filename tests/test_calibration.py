@@ -242,6 +242,31 @@ def test_a_fixed_stop_rule_is_not_searched_and_every_simulated_person_teaches_to
                               start=start))
 
 
+def test_teleoperation_agreement_finds_the_lag_and_counts_wrong_keys_within_episodes_only() -> None:
+    from analysis.calibration import agreement
+
+    task = get_task("cartpole")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(0.0, [0.5, 0.5, 0.1, 0.5], size=(400, 4))
+    want = agreement.wanted(task, obs)[:, 0]
+    assert set(np.unique(want)) == {-1, 0, 1}
+    lag = 3
+    pushed = np.roll(want, lag)  # the key the state 3 steps before wanted
+    pushed[pushed == 0] = 1  # inside the dead band: a push anyway
+    wrong = rng.random(len(pushed)) < 0.2
+    pushed = np.where(wrong, -pushed, pushed)
+    frame = pd.DataFrame({"participant": 1, "task": "cartpole", "condition": "teleop_action",
+                          "episode": np.repeat([1, 2], 200), "t": np.tile(np.arange(200), 2),
+                          **{f"obs_{i}": obs[:, i] for i in range(4)}, "action_0": (pushed > 0).astype(float)})
+    row = agreement.per_set(frame, {"cartpole": task}).iloc[0]
+    assert row["target"] == "teleop_agreement/teleop_action" and row["lag"] == lag
+    compared = (np.roll(want, lag) != 0)[lag:200].sum() + (np.roll(want, lag) != 0)[200 + lag:].sum()
+    assert row["pairs"] == compared  # no pair across the episodes' boundary
+    assert abs(row["value"] - (1 - wrong[want != 0].mean())) < 0.05
+    side = agreement.directions("lunarlander", np.array([[1.0, 0.4], [-1.0, -0.9], [0.2, 0.7]]))
+    assert side.ravel().tolist() == [0, -1, 1]  # side engines only, off within +-0.5
+
+
 @pytest.fixture(scope="module")
 def mini_people(tmp_path_factory: pytest.TempPathFactory) -> Path:
     people = tmp_path_factory.mktemp("mini") / "people"

@@ -29,7 +29,8 @@ SUBSCALES = ("mental", "physical", "temporal", "performance", "effort", "frustra
 
 # Smallest between-person sd a target is measured against (its kind's resolution): people may
 # agree exactly (every Reacher participant taught all 50 episodes), and a ratio of sds needs a floor.
-SD_FLOOR = {"teleop_return": 0.05, "episodes": 1.0, "feedback_first": 0.02, "feedback_run": 0.02, "tlx": 0.5}
+SD_FLOOR = {"teleop_return": 0.05, "episodes": 1.0, "feedback_first": 0.02, "feedback_run": 0.02, "tlx": 0.5,
+            "teleop_agreement": 0.02}  # the last: a check on recorded steps (`agreement`), not a fit target
 
 EPISODE_COLUMNS = ["participant", "task", "condition", "method", "space", "episode", "normalised_return",
                    "feedback_rate", "length", "terminated"]

@@ -1,0 +1,90 @@
+"""How often teleoperation keys agree with what a person would see as wanted: a check on recorded steps.
+
+A teleoperated step's executed action has a direction per action dimension; the perceived rule
+(`tips.teachers.perceived.wanted_keys`, with the default teacher's look-ahead and dead bands, the same
+for everyone) says which direction the state seen then wants. A set's agreement is the share of
+(step, dimension) pairs where both have a direction and the two are the same, at the lag (0 to
+`MAX_LAG` steps between the state and the action) where the set agrees best, so a reaction delay
+does not count as disagreement. Lapses (no key) and keys inside the dead band are not compared;
+wrong keys and keys the rule would not press the other way are. The same function reads people's
+imported steps and simulated ones, so both are measured alike whatever the rule gets wrong.
+
+Compared dimensions: CartPole its push (the action is always a push: with no key the 2020 code,
+like ours, pushed at random), Reacher both joints (no torque: no direction), LunarLander its side
+engines only (its main engine is either fired or not, and teleoperation has no key to cut it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from analysis.calibration.targets import TELEOP_CONDITIONS
+from tips.tasks import Task
+from tips.teachers.params import TeacherParams
+from tips.teachers.perceived import wanted_keys
+
+MAX_LAG = 15  # steps: 0.3 s at 50 Hz
+COMPARED = {"cartpole": (0,), "reacher": (0, 1), "lunarlander": (1,)}
+SIDE_ENGINE_OFF = 0.5  # |a1| at or below this fires no side engine (gymnasium's LunarLander)
+
+
+def directions(task: str, actions: np.ndarray) -> np.ndarray:
+    """Per step and compared dimension the executed action's direction (-1, 0, +1); ``actions`` steps x dims."""
+    a = np.asarray(actions, dtype=np.float64)
+    if task == "cartpole":
+        return np.where(a[:, :1] > 0.5, 1, -1).astype(np.int8)
+    if task == "reacher":
+        return np.sign(np.where(np.abs(a[:, :2]) > 1e-9, a[:, :2], 0.0)).astype(np.int8)
+    if task == "lunarlander":
+        side = a[:, 1:2]
+        return np.where(np.abs(side) > SIDE_ENGINE_OFF, np.sign(side), 0).astype(np.int8)
+    raise ValueError(f"no teleoperation agreement for task {task!r}; tasks: {', '.join(COMPARED)}")
+
+
+def wanted(task: Task, observations: np.ndarray) -> np.ndarray:
+    """Per step and compared dimension the direction the perceived rule wants (0: nothing)."""
+    params = TeacherParams()
+    bands = np.asarray(params.dead_bands(task.name, "state", task.n_features), dtype=np.float64)
+    look = params.look_ahead(task.name)
+    dims = list(COMPARED[task.name])
+    out = np.zeros((len(observations), len(dims)), dtype=np.int8)
+    for i, obs in enumerate(observations):
+        keys = wanted_keys(task, obs, look, bands, params, teleop=True)
+        if keys is not None:
+            out[i] = keys[dims]
+    return out
+
+
+def best_lag_agreement(want: np.ndarray, did: np.ndarray, runs: np.ndarray) -> tuple[float, int, int]:
+    """(agreement, lag, pairs) at the lag in 0..`MAX_LAG` with the highest agreement; ``runs`` labels the
+    contiguous stretches (episodes) a lag must not cross. NaN agreement where no pair is compared."""
+    best = (float("nan"), 0, 0)
+    for lag in range(MAX_LAG + 1):
+        same_run = runs[lag:] == runs[:len(runs) - lag]
+        w, d = want[:len(want) - lag][same_run], did[lag:][same_run]
+        both = (w != 0) & (d != 0)
+        pairs = int(both.sum())
+        if pairs == 0:
+            continue
+        share = float((w[both] == d[both]).mean())
+        if not share <= best[0]:  # the first lag, or a better one (NaN compares false)
+            best = (share, lag, pairs)
+    return best
+
+
+def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
+    """One row per (task, ``teleop_agreement/<condition>``, participant) of the teleoperation ``steps``
+    (columns participant, task, condition, episode, t, obs_*, action_*), with ``value``, ``lag``, ``pairs``."""
+    rows = []
+    teleop = steps[steps["condition"].isin(TELEOP_CONDITIONS) & steps["task"].isin(list(tasks))]
+    for (task_name, participant, condition), g in teleop.groupby(["task", "participant", "condition"], sort=True):
+        task = tasks[task_name]
+        g = g.sort_values(["episode", "t"], na_position="first")
+        obs = g[[f"obs_{i}" for i in range(task.obs_dim)]].to_numpy(dtype=np.float64)
+        actions = g[[c for c in g.columns if c.startswith("action_")]].to_numpy(dtype=np.float64)
+        runs = g["episode"].fillna(-1).to_numpy()
+        share, lag, pairs = best_lag_agreement(wanted(task, obs), directions(task_name, actions), runs)
+        if pairs:
+            rows.append((task_name, f"teleop_agreement/{condition}", int(participant), share, lag, pairs))
+    return pd.DataFrame(rows, columns=["task", "target", "participant", "value", "lag", "pairs"])
