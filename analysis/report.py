@@ -208,7 +208,7 @@ def build_report(data_dir: Path | str, protocol: Protocol | None = None, out_dir
         from analysis.calibration.section import section as calibration_section
 
         say(f"comparing with the people of {Path(people_dir) / 'study.db'}")
-        people = load_study(people_dir)
+        people = load_study(people_dir, include_steps=True)  # steps: teleoperation's agreement, a fit target
         if not people.is_imported:
             raise StoreError(f"{Path(people_dir) / 'study.db'}: not an imported store of people (--people)")
         calibration = calibration_section(people, data, out / "figures")

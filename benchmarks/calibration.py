@@ -84,25 +84,6 @@ def with_profile(protocol: Path, profile: Path | None, directory: Path,
     return path
 
 
-def agreement_check(people_dir: Path, simulated_dir: Path, participants: set[int], protocol: Any) -> Any:
-    """People's teleoperation agreement (`analysis.calibration.agreement`) beside the simulated sets'."""
-    from analysis.calibration import agreement, targets
-    from study.tables import load_tables
-
-    tasks: dict[str, Any] = {}
-    for participant, task in protocol.sets():
-        if task in agreement.COMPARED and task not in tasks:
-            tasks[task] = protocol.make_task(participant, task)
-    people = agreement.per_set(load_tables(people_dir)["steps"], tasks)
-    sim = load_tables(simulated_dir)["steps"]
-    sim = agreement.per_set(sim[sim["participant"].isin(participants)], tasks)
-    table = targets.comparison_table(targets.summarise(people[people["task"].isin(set(sim["task"]))]),
-                                     targets.summarise(sim))
-    lags = {who: f.groupby(["task", "target"])["lag"].mean().rename(f"lag_{who}")
-            for who, f in (("people", people), ("sim", sim))}
-    return table.join(lags["people"], on=["task", "target"]).join(lags["sim"], on=["task", "target"])
-
-
 def ceiling_summary(fits: Any, exact: Any) -> list[dict[str, Any]]:
     """Per kind of target and over all: targets, passes of the checked profile, an exact model's expected
     passes (both sources), the 90 % range of its count and its chance of passing every one."""
@@ -136,8 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "calibration.json")
     args = parser.parse_args(argv)
 
-    from analysis.calibration import ceiling, targets
-    from analysis.calibration.compare import cell, fit_targets, held_out
+    from analysis.calibration import ceiling
+    from analysis.calibration.compare import cell, fit_targets, held_out, set_values
     from analysis.load import load_study
     from study.importers.tips2020 import OLD_CODE_TASKS, import_tips2020
     from study.protocol import load_protocol, parse_id_ranges
@@ -157,14 +138,13 @@ def main(argv: list[str] | None = None) -> int:
         simulate_seconds = simulate(args.protocol, args.data_dir, ids, workers=args.workers)
     with tempfile.TemporaryDirectory() as tmp:
         import_tips2020(args.legacy, Path(tmp) / "people")
-        people = load_study(Path(tmp) / "people")
-        simulated = load_study(args.data_dir)
+        people = load_study(Path(tmp) / "people", include_steps=True)  # steps: teleoperation's agreement
+        simulated = load_study(args.data_dir, include_steps=True)
         done = simulated.attempts.loc[simulated.attempts["status"] == "completed"]
         chosen = {int(p) for p in done["participant"] if int(p) in set(ids)}
         fits = fit_targets(people, simulated, chosen)
-        people_values = targets.per_set(*targets.people_episodes(people))
+        people_values = set_values(people)
         held = held_out(people, simulated, chosen)
-        agreeing = agreement_check(Path(tmp) / "people", args.data_dir, chosen, protocol)
         reduced = reduced or len(chosen) < len(protocol.participant_ids())
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
@@ -190,17 +170,6 @@ def main(argv: list[str] | None = None) -> int:
                         "P(exact model passes all)"],
                        [(s["kind"], s["targets"], s["passed"], f"{s['resampled']:.1f} [{s['low']}, {s['high']}]",
                          f"{s['normal']:.1f}", f"{s['p_all']:.1e}") for s in summary]))
-    print("\n## A check on the recorded steps (not a fit target): teleoperation keys that agree with the perceived "
-          "rule\n")
-    print("Share of teleoperated steps whose action has the direction the perceived rule wants for the state seen, at\n"
-          "the set's best lag (`analysis.calibration.agreement`); the same measure on both sides. Lower than the\n"
-          "people's: more wrong keys than they pressed.\n")
-    print(common.table(["task", "target", "people mean ± sd (n)", "simulated mean ± sd (n)", "z mean",
-                        "log2 sd ratio", "best lag, people / simulated (steps)", "within the fit bar"],
-                       [(r.task, r.target, cell(r.mean_people, r.sd_people, int(r.n_people)),
-                         cell(r.mean_sim, r.sd_sim, int(r.n_sim) if r.n_sim == r.n_sim else 0),
-                         f"{r.z_mean:+.2f}", f"{r.z_sd:+.2f}", f"{r.lag_people:.1f} / {r.lag_sim:.1f}",
-                         "yes" if r.passes else "no") for r in agreeing.itertuples()]))
     print("\n## Held-out predictions (never fitted), as they come\n")
     print("Final: normalised policy evaluation after the last episode, mean ± sd (n) [t interval of the mean, 95 %].")
     wide = held.pivot_table(index=["task", "measure"], columns="who", values=["mean", "sd", "n", "low", "high",
@@ -258,7 +227,6 @@ def main(argv: list[str] | None = None) -> int:
         "reduced": reduced,
         "simulate_seconds": simulate_seconds, "fit_targets": json.loads(fits.to_json(orient="records")),
         "held_out": json.loads(held.to_json(orient="records")), "fit": fit_record,
-        "teleop_agreement": json.loads(agreeing.to_json(orient="records")),
         "exact_model": json.loads(exact.to_json(orient="records")), "exact_model_summary": summary,
         "bars": [{"text": b.text, "met": b.met} for b in bars], "time": time.strftime("%Y-%m-%d %H:%M")})
     return common.exit_code(bars)

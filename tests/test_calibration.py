@@ -155,6 +155,25 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
                               {"teleop_return/teleop_action": (0.6, 0.1)}, settings, 50))
 
 
+def test_a_perception_study_simulates_the_agreement_of_its_teleoperation_keys(tmp_path: Path) -> None:
+    people = {"teleop_return/teleop_action": (0.5, 0.1), "teleop_agreement/teleop_action": (0.85, 0.05)}
+    settings = fit.Settings(budget=2, seed=1, people=2, teleop_episodes=1, select=0)
+    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
+                  "action", people, settings, cap=50)
+    result = fit.run_study(job)
+    assert set(result.values) == set(people)
+    assert result.values["teleop_agreement/teleop_action"] < 10.0  # simulated (10: the target missing)
+    sim = fit.simulate.TaskSimulator(get_task("cartpole"), 1)
+    steps: list[pd.DataFrame] = []
+    rows = sim.run("teleop_action", TeacherParams(error_probability=0.4), 1, 1, stop=False, steps=steps)
+    assert len(steps) == 1 and len(steps[0]) == rows[0]["length"]  # every step of the episode, kept
+    sloppy = fit.agreement.values(steps[0], {"cartpole": sim.task})["value"].iloc[0]
+    steps = []
+    sim.run("teleop_action", TeacherParams(error_probability=0.0), 1, 1, stop=False, steps=steps)
+    careful = fit.agreement.values(steps[0], {"cartpole": sim.task})["value"].iloc[0]
+    assert careful > sloppy + 0.1  # wrong keys lower it
+
+
 def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_chosen(tmp_path: Path) -> None:
     import optuna
 
@@ -386,6 +405,8 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     record = json.loads(out.with_suffix(".fit.json").read_text())["studies"]
     assert {s["resumed"] for s in record} == {1}
     assert {s["selected"] for s in record} == {0} and all(math.isfinite(s["trial_loss"]) for s in record)
+    perception = {s["name"]: s["parts"] for s in record}["cartpole/perception/action"]
+    assert set(perception) == {"teleop_return/teleop_action", "teleop_agreement/teleop_action"}  # the steps' too
     data = yaml.safe_load(DEMO.read_text())
     data["simulated"] = {"profile": out.name}
     (tmp_path / "proto.yaml").write_text(yaml.safe_dump(data))

@@ -88,3 +88,11 @@ def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
         if pairs:
             rows.append((task_name, f"teleop_agreement/{condition}", int(participant), share, lag, pairs))
     return pd.DataFrame(rows, columns=["task", "target", "participant", "value", "lag", "pairs"])
+
+
+def values(steps: pd.DataFrame | None, tasks: dict[str, Task]) -> pd.DataFrame:
+    """`per_set` as `targets.per_set` rows (task, target, participant, value); none without steps."""
+    columns = ["task", "target", "participant", "value"]
+    if steps is None or steps.empty:
+        return pd.DataFrame(columns=columns)
+    return per_set(steps, {t: task for t, task in tasks.items() if t in COMPARED})[columns]

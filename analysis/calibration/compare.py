@@ -15,25 +15,36 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.calibration import targets
+from analysis.calibration import agreement, targets
 from analysis.intervals import t_interval
 from analysis.metrics import episode_metrics
+from tips.tasks import get_task
 
 CURVE_EPISODES = (5, 10, 25, 50)
 INTERVAL = "t interval of the mean (95 %)"
 
 
+def set_values(data: Any, participants: set[int] | None = None) -> pd.DataFrame:
+    """`targets.per_set` rows of a `StudyData`, with its teleoperation agreement where its steps were loaded
+    (`agreement.values`); only ``participants``, when given."""
+    e, tlx = targets.people_episodes(data)
+    steps = getattr(data, "steps", None)
+    if participants is not None:
+        e, tlx = e[e["participant"].isin(participants)], tlx[tlx["participant"].isin(participants)]
+        steps = None if steps is None else steps[steps["participant"].isin(participants)]
+    tasks = {g.task: get_task(g.task, **dict(g.overrides)) for g in data.protocol.tasks}
+    return pd.concat([targets.per_set(e, tlx), agreement.values(steps, tasks)], ignore_index=True)
+
+
 def fit_targets(people: Any, simulated: Any, participants: set[int] | None = None) -> pd.DataFrame:
     """`targets.comparison_table` of two `StudyData` (people's store, simulated store), over the tasks
-    both have (and only the simulated ``participants``, when given)."""
-    p_e, p_tlx = targets.people_episodes(people)
-    s_e, s_tlx = targets.people_episodes(simulated)
-    if participants is not None:
-        s_e, s_tlx = s_e[s_e["participant"].isin(participants)], s_tlx[s_tlx["participant"].isin(participants)]
-    shared = set(p_e["task"]) & set(s_e["task"])
-    p_sum = targets.summarise(targets.per_set(p_e, p_tlx))
-    return targets.comparison_table(p_sum[p_sum["task"].isin(shared)].reset_index(drop=True),
-                                    targets.summarise(targets.per_set(s_e, s_tlx)))
+    both have (and only the simulated ``participants``, when given); the agreement targets where both were
+    loaded with their steps."""
+    p_vals, s_vals = set_values(people), set_values(simulated, participants)
+    p_sum = targets.summarise(p_vals[p_vals["task"].isin(set(s_vals["task"]))])
+    if getattr(simulated, "steps", None) is None:
+        p_sum = p_sum[targets.kind_of_each(p_sum["target"]) != "teleop_agreement"]
+    return targets.comparison_table(p_sum.reset_index(drop=True), targets.summarise(s_vals))
 
 
 def _finals(e: pd.DataFrame) -> pd.DataFrame:

@@ -2,11 +2,12 @@
 
 Stages, per task of the people's store:
 
-1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` of
-   the space's teleoperation condition (short teleoperation runs, no learning): a cheap first
+1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` and
+   ``teleop_agreement`` (where the people's steps were recorded: `agreement`) of the space's
+   teleoperation condition (short teleoperation runs, no learning): a cheap first
    estimate, where stage 2 starts;
 2. teaching (per method, jointly with the perception of the method's space): `space.PERCEPTION`,
-   `space.teaching_params` and one spread, on the space's ``teleop_return`` and the method's
+   `space.teaching_params` and one spread, on the space's teleoperation targets and the method's
    ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
    teaches with the same drawn parameters, so their teleoperation constrains how they teach (fixing
    the perception first would leave the teaching parameters able only to lower the feedback a
@@ -52,7 +53,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.calibration import simulate, space, targets
+from analysis.calibration import agreement, simulate, space, targets
 from study.errors import UsageError
 from study.teacher_profile import draw_teacher
 from tips.seeding import stable_hash
@@ -68,9 +69,10 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 5  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 6  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
-# 5: where every person taught to the cap, the stop rule is fixed there, not searched
+# 5: where every person taught to the cap, the stop rule is fixed there, not searched;
+# 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -156,12 +158,17 @@ def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], pe
     s = job.settings
     rows: list[dict[str, Any]] = []
     teleop = SPACE_OF_TELEOP[job.unit if job.stage == "perception" else METHOD_SPACE[job.unit]]
+    steps: list[pd.DataFrame] | None = [] if f"teleop_agreement/{teleop}" in job.people else None
     for person in people:
         params = draw_teacher(profile["teacher"], profile["variation"], s.seed, person)
-        rows += sim.run(teleop, params, person, s.teleop_episodes, stop=False)
+        rows += sim.run(teleop, params, person, s.teleop_episodes, stop=False, steps=steps)
         if job.stage == "teaching":
             rows += sim.run(job.unit, params, person, teaching_episodes(s, job.cap))
-    return targets.per_set(simulate.frame(rows))
+    values = targets.per_set(simulate.frame(rows))
+    if steps:
+        values = pd.concat([values, agreement.values(pd.concat(steps, ignore_index=True), {sim.task.name: sim.task})],
+                           ignore_index=True)
+    return values
 
 
 def run_study(job: Job) -> StudyResult:
@@ -271,6 +278,11 @@ def _param(params: tuple[space.Param, ...], name: str) -> space.Param | None:
         if p.name == name:
             return p
     return None
+
+
+def _teleop_targets(condition: str) -> tuple[str, str]:
+    """A teleoperation condition's fit targets: its return, and its keys' agreement with the perceived rule."""
+    return f"teleop_return/{condition}", f"teleop_agreement/{condition}"
 
 
 def _people_targets(values: pd.DataFrame, task: str, wanted: Callable[[str], bool]) -> dict[str, tuple[float, float]]:
@@ -398,22 +410,24 @@ def _expected_cost(job: Job) -> float:
 
 def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task], overrides: dict[str, dict[str, Any]],
               cap: int, storage: Path, settings: Settings,
-              on_stage: Callable[[str], None] | None = None) -> Calibration:
-    """Fit every task in ``tasks`` to the people's ``episodes`` and ``tlx`` (see the module docstring)."""
+              on_stage: Callable[[str], None] | None = None, steps: pd.DataFrame | None = None) -> Calibration:
+    """Fit every task in ``tasks`` to the people's ``episodes``, ``tlx`` and teleoperation ``steps`` (where
+    recorded: their agreement with the perceived rule, `agreement`; see the module docstring)."""
     started = time.perf_counter()
     say = on_stage or (lambda _msg: None)
     url = f"sqlite:///{storage}"
     open_storage(url)  # its tables are made here, once, before any worker opens it
-    cut = targets.per_set(_cut(episodes, settings.horizon))
+    agreeing = agreement.values(steps, tasks)
+    cut = pd.concat([targets.per_set(_cut(episodes, settings.horizon)), agreeing], ignore_index=True)
     whole = targets.per_set(episodes)  # whether people taught to the cap is read off their whole runs
     fixed = {(t, m): space.stop_rule_fixed(_episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
     jobs = [Job(url, f"{t}/perception/{sp}", "perception", t, overrides[t], sp,
-                _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}"), settings, cap)
+                _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c)), settings, cap)
             for t in tasks for sp in ("state", "action")]
     say(f"perception: {len(jobs)} studies of {settings.budget} trials")
     perception = {(j.task, j.unit): r for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
     jobs = [Job(url, f"{t}/teaching/{m}", "teaching", t, overrides[t], m,
-                _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x == f"teleop_return/{c}" or (
+                _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c) or (
                     x.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and x.endswith(f"/{m}"))),
                 settings, cap, start=perception[(t, sp)].params,
                 also=() if fixed[(t, m)] else tuple(
@@ -434,13 +448,14 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
                 prof["variation"]["teleop_episodes"] = counts["range"]
             profile_tasks[t][sp] = _clean(prof)
     say("NASA-TLX model and the check simulation")
-    check_rows = _check_simulation(tasks, overrides, profile_tasks, settings, cap)
+    check_rows, check_agreeing = _check_simulation(tasks, overrides, profile_tasks, settings, cap)
     for t, task in tasks.items():
         sim_exp = experiences(check_rows[check_rows["task"] == t], task.step_ms, cap)
         exp = people_experiences(experiences(episodes[episodes["task"] == t], task.step_ms, cap), sim_exp, cap)
         profile_tasks[t]["tlx"] = fit_tlx(tlx[tlx["task"] == t], exp)
     people = targets.summarise(cut)
-    simulated = targets.summarise(targets.per_set(_cut(check_rows, settings.horizon)))
+    simulated = targets.summarise(pd.concat([targets.per_set(_cut(check_rows, settings.horizon)), check_agreeing],
+                                            ignore_index=True))
     check = targets.comparison_table(people[~people["target"].str.startswith("tlx/")], simulated)
     studies = [*perception.values(), *teaching.values()]
     seconds = time.perf_counter() - started
@@ -459,33 +474,36 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
 
 
 def _check_simulation(tasks: dict[str, Task], overrides: dict[str, dict[str, Any]], profile_tasks: dict[str, Any],
-                      settings: Settings, cap: int) -> pd.DataFrame:
+                      settings: Settings, cap: int) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Every condition of ``settings.people`` fitted simulated people per task, teaching whole runs (or to
-    the horizon)."""
+    the horizon): their episodes, and their teleoperation's agreement (`agreement.values`)."""
     jobs = [(t, overrides[t], profile_tasks[t], settings, cap) for t in tasks]
     if settings.workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=settings.workers, mp_context=get_context("spawn")) as pool:
-            frames = list(pool.map(_check_task, jobs))
+            results = list(pool.map(_check_task, jobs))
     else:
-        frames = [_check_task(j) for j in jobs]
-    return pd.concat(frames, ignore_index=True)
+        results = [_check_task(j) for j in jobs]
+    return (pd.concat([r[0] for r in results], ignore_index=True),
+            pd.concat([r[1] for r in results], ignore_index=True))
 
 
-def _check_task(job: tuple[str, dict[str, Any], dict[str, Any], Settings, int]) -> pd.DataFrame:
+def _check_task(job: tuple[str, dict[str, Any], dict[str, Any], Settings, int]) -> tuple[pd.DataFrame, pd.DataFrame]:
     import torch
 
     torch.set_num_threads(1)
     name, over, prof, settings, cap = job
     sim = simulate.TaskSimulator(get_task(name, **over), settings.seed + 1)
     rows: list[dict[str, Any]] = []
+    steps: list[pd.DataFrame] = []
     for person in range(1, settings.people + 1):
         for method, sp in (("teleop_action", "action"), ("teleop_state", "state"), ("dcoach", "action"),
                            ("tips", "state")):
             params = draw_teacher(prof[sp]["teacher"], prof[sp]["variation"], settings.seed, person)
-            n = min(settings.teleop_episodes, cap) if method.startswith("teleop") else teaching_episodes(settings, cap)
-            rows += sim.run(method, params, person, n, stop=not method.startswith("teleop"))
+            teleop = method.startswith("teleop")
+            n = min(settings.teleop_episodes, cap) if teleop else teaching_episodes(settings, cap)
+            rows += sim.run(method, params, person, n, stop=not teleop, steps=steps if teleop else None)
     sim.close()
-    return simulate.frame(rows)
+    return simulate.frame(rows), agreement.values(pd.concat(steps, ignore_index=True), {name: sim.task})
 
 
 def _clean(profile: dict[str, Any]) -> dict[str, Any]:

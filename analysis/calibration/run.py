@@ -39,7 +39,7 @@ def _store(data_dir: Path) -> Any:
     if not (data_dir / "study.db").is_file():
         raise StoreError(f"{data_dir}: no study store here (expected {data_dir / 'study.db'}, written by "
                          "`study import tips2020 PATH --data-dir DIR`)")
-    data = load_study(data_dir)
+    data = load_study(data_dir, include_steps=True)  # teleoperation's recorded steps: a fit target
     if not data.is_imported:
         raise StoreError(f"{data_dir / 'study.db'}: not an imported store of people (it was written by "
                          "`study run` / `study simulate`); calibrate on real people's data from `study import`")
@@ -84,8 +84,9 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
     overrides = {g.task: dict(g.overrides) for g in protocol.tasks if g.task in chosen}
     task_objects = {t: get_task(t, **overrides[t]) for t in chosen}
     storage = out.with_suffix(".optuna.db")
+    steps = data.steps[data.steps["task"].isin(chosen)] if data.steps is not None else None
     result = fit.calibrate(episodes, tlx, task_objects, overrides, protocol.episodes.max_per_condition, storage,
-                           settings, on_stage=progress)
+                           settings, on_stage=progress, steps=steps)
     imports = provenance(data)
     result.profile["calibration"]["data"] = str(data_dir)
     result.profile["calibration"]["imports"] = imports
@@ -95,7 +96,8 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
     header = (
         "# Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).\n"
         f"# Data: {data_dir} ({sets}): {sources}.\n"
-        "# Fit targets only: teleoperation returns per space, episodes taught and feedback rates per method,\n"
+        "# Fit targets only: teleoperation returns and keys (agreement with the perceived rule) per space,\n"
+        "# episodes taught and feedback rates per method,\n"
         "# NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning\n"
         "# curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same\n"
         "# perception for teleoperation and teaching), its spread between people (variation), the TLX model.\n"

@@ -17,15 +17,16 @@ import pandas as pd
 from markupsafe import Markup
 from matplotlib.figure import Figure
 
-from analysis.calibration import ceiling, targets
-from analysis.calibration.compare import INTERVAL, cell, fit_targets, held_out
+from analysis.calibration import ceiling
+from analysis.calibration.compare import INTERVAL, cell, fit_targets, held_out, set_values
 from analysis.sections import ReportSection, SectionTable
 
 matplotlib.use("Agg")
 
 REPORT_DRAWS = 2000  # per target: the probabilities' Monte-Carlo sd is at most 0.011
 KIND_TITLES = {"teleop_return": "Teleoperation return (normalised)", "feedback_first": "Feedback rate, first episodes",
-               "feedback_run": "Feedback rate, whole run", "episodes": "Episodes taught", "tlx": "NASA-TLX (0-10)"}
+               "feedback_run": "Feedback rate, whole run", "episodes": "Episodes taught", "tlx": "NASA-TLX (0-10)",
+               "teleop_agreement": "Teleoperation keys the perceived rule wants"}
 
 
 def target_figure(fits: pd.DataFrame, task: str) -> Figure:
@@ -54,14 +55,15 @@ def section(people: Any, simulated: Any, figure_dir: Path) -> tuple[ReportSectio
     from analysis.figures import inline_svg, save, svg_text
 
     fits = fit_targets(people, simulated)
-    exact = ceiling.for_comparison(fits, targets.per_set(*targets.people_episodes(people)), draws=REPORT_DRAWS)
+    exact = ceiling.for_comparison(fits, set_values(people), draws=REPORT_DRAWS)
     p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     held = held_out(people, simulated)
     calib = simulated.protocol.simulated.calibration
     sec = ReportSection("calibration", "Calibration: simulated participants against people", "after_methods")
     sec.paragraphs.append(
         f"The simulated participants of this study come from the profile {simulated.protocol.simulated.profile!r}. "
-        "Its teachers were fitted to people on these targets only: teleoperation returns per space, episodes "
+        "Its teachers were fitted to people on these targets only: teleoperation returns per space and how "
+        "often its keys go the way a person would see as wanted (where steps were recorded), episodes "
         "taught and feedback rates per method, NASA-TLX ratings per subscale and condition. The outcomes of "
         "teaching (the policies' evaluations, learning curves, BC) were never fitted: beside the people's they "
         "are predictions. Simulated participants are a model, not people: agreement on a target says the model "

@@ -29,6 +29,32 @@ def _seed(*parts: int) -> int:
 METHOD_CODE = {"teleop_action": 1, "teleop_state": 2, "dcoach": 3, "tips": 4}
 
 
+class _Recording:
+    """An agent whose every chosen action is kept with the observation it was chosen for."""
+
+    def __init__(self, agent: Any) -> None:
+        self.agent = agent
+        self.obs: list[np.ndarray] = []
+        self.actions: list[np.ndarray] = []
+
+    def act(self, obs: np.ndarray, feedback: Any) -> Any:
+        action = self.agent.act(obs, feedback)
+        self.obs.append(np.asarray(obs, dtype=np.float64))
+        self.actions.append(np.atleast_1d(np.asarray(action, dtype=np.float64)))
+        return action
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.agent, name)
+
+    def take(self, participant: int, task: str, condition: str, episode: int) -> pd.DataFrame:
+        """The episode's steps as `analysis.calibration.agreement.per_set` reads them; the record starts anew."""
+        obs, actions = np.array(self.obs), np.array(self.actions)
+        self.obs, self.actions = [], []
+        return pd.DataFrame({"participant": participant, "task": task, "condition": condition, "episode": episode,
+                             "t": np.arange(len(obs)), **{f"obs_{i}": obs[:, i] for i in range(obs.shape[1])},
+                             **{f"action_{j}": actions[:, j] for j in range(actions.shape[1])}})
+
+
 class TaskSimulator:
     """Runs simulated people on one task; prepared agents are cached per method."""
 
@@ -47,10 +73,11 @@ class TaskSimulator:
         return copy.deepcopy(self._prepared[method])
 
     def run(self, method: str, params: TeacherParams, person: int, max_episodes: int,
-            stop: bool = True) -> list[dict[str, Any]]:
-        """One person's condition of ``method``: episodes until the teacher stops (``stop``) or the cap."""
+            stop: bool = True, steps: list[pd.DataFrame] | None = None) -> list[dict[str, Any]]:
+        """One person's condition of ``method``: episodes until the teacher stops (``stop``) or the cap; each
+        episode's steps appended to ``steps`` when given."""
         spec = get_method(method)
-        agent = self.agent(method)
+        agent = self.agent(method) if steps is None else _Recording(self.agent(method))
         seed = _seed(self.seed, person, METHOD_CODE[method])
         teacher = make_teacher(spec.teacher, self.task, params, seed)
         rows = []
@@ -61,6 +88,8 @@ class TaskSimulator:
                          "normalised_return": float(self.task.normalise_return(result.episode_return)),
                          "feedback_rate": result.feedback_rate, "length": result.length,
                          "terminated": result.terminated})
+            if steps is not None:
+                steps.append(agent.take(person, self.task.name, method, k + 1))
             if not teacher.end_episode(result.episode_return) and stop:
                 break
         return rows

@@ -11,7 +11,9 @@ never targets, they are what the calibrated model predicts):
 - ``episodes/<method>``: episodes the person taught with TIPS or D-COACH;
 - ``feedback_first/<method>``: mean feedback rate (steps with feedback / steps) of the first
   `FIRST_EPISODES` episodes; ``feedback_run/<method>``: over every episode;
-- ``tlx/<condition>/<subscale>``: the raw 0-10 NASA-TLX rating (performance as failure).
+- ``tlx/<condition>/<subscale>``: the raw 0-10 NASA-TLX rating (performance as failure);
+- ``teleop_agreement/<condition>``: where the teleoperated steps were recorded, the share of them whose
+  action goes the way the perceived rule wants (`agreement`, which computes it: `per_set` reads episodes).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ SUBSCALES = ("mental", "physical", "temporal", "performance", "effort", "frustra
 # Smallest between-person sd a target is measured against (its kind's resolution): people may
 # agree exactly (every Reacher participant taught all 50 episodes), and a ratio of sds needs a floor.
 SD_FLOOR = {"teleop_return": 0.05, "episodes": 1.0, "feedback_first": 0.02, "feedback_run": 0.02, "tlx": 0.5,
-            "teleop_agreement": 0.02}  # the last: a check on recorded steps (`agreement`), not a fit target
+            "teleop_agreement": 0.02}
 
 EPISODE_COLUMNS = ["participant", "task", "condition", "method", "space", "episode", "normalised_return",
                    "feedback_rate", "length", "terminated"]
@@ -40,6 +42,11 @@ TLX_COLUMNS = ["participant", "task", "condition", "item", "value"]
 def kind_of(target: str) -> str:
     """``teleop_return/teleop_state`` -> ``teleop_return``."""
     return target.split("/", 1)[0]
+
+
+def kind_of_each(names: pd.Series) -> pd.Series:
+    """`kind_of` of every target name."""
+    return names.str.split("/", n=1).str[0]
 
 
 def per_set(episodes: pd.DataFrame, tlx: pd.DataFrame | None = None) -> pd.DataFrame:
