@@ -51,7 +51,7 @@ PERCEPTION: tuple[Param, ...] = (
     Param("decision_interval", "int", 1, 10),
     Param("press_steps", "int", 1, 10),  # steps: up to 0.2 s at 50 Hz
 )
-PERCEPTION_VARIED = ("reaction_delay", "dead_band_scale", "feedback_probability")
+PERCEPTION_VARIED = ("reaction_delay", "dead_band_scale", "feedback_probability", "error_probability")
 
 def teaching_params(cap: int) -> tuple[Param, ...]:
     """The teaching parameters; stop counts range up to the people's episode cap."""
