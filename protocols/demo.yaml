@@ -92,10 +92,10 @@ questionnaire:
 # between people, a NASA-TLX model driven by what the person experienced) is selected with
 #   simulated:
 #     profile: calibrated-2020.yaml
-# It is not the default yet: held against the people 34 of its 96 fit targets miss their bars (python -m
-# benchmarks.calibration): its teachers teach CartPole longer than the people did and stop some Reacher
-# and LunarLander runs before the cap where every person taught to it, and the policies it teaches
-# learn far less than the people's did.
+# It is not the default yet: held against the people 34 of its 102 fit targets miss their bars (python -m
+# benchmarks.calibration): its teachers teach CartPole TIPS longer than the people did, teleoperate
+# CartPole (action space) and LunarLander (state space) worse, and the policies they teach learn far
+# less than the people's did.
 simulated:
   profile: oracle
   teacher: {}                 # e.g. {reaction_delay: 2, feedback_probability: 0.8}
