@@ -44,11 +44,6 @@ def kind_of(target: str) -> str:
     return target.split("/", 1)[0]
 
 
-def kind_of_each(names: pd.Series) -> pd.Series:
-    """`kind_of` of every target name."""
-    return names.str.split("/", n=1).str[0]
-
-
 def per_set(episodes: pd.DataFrame, tlx: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per (task, target, participant) with the set's ``value``.
 
