@@ -6,6 +6,7 @@ benchmarks, tests and anyone who uses `tips` as a library.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -13,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from tips.agents import get_method, make_agent
+from tips.lean_step import lean_step
 from tips.tasks import Task
 from tips.teachers import make_teacher
 
@@ -55,14 +57,21 @@ def run_episode(env: gym.Env, agent: Any, teacher: Any, seed: int) -> EpisodeRes
 
 @dataclass
 class Evaluator:
-    """Runs a policy alone on fixed seeds, all rollouts in lock-step with batched actions."""
+    """Runs a policy alone on fixed seeds, all rollouts in lock-step with batched actions.
+
+    With ``lean`` (the default) each environment steps through `tips.lean_step` where it is known
+    there (the same values as its own step, without gymnasium's Python around the physics).
+    """
 
     task: Task
     seeds: tuple[int, ...]
+    lean: bool = True
     envs: list[gym.Env] = field(default_factory=list, repr=False)
+    steps: list[Callable[[Any], tuple]] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         self.envs = [self.task.make_env() for _ in self.seeds]
+        self.steps = [(lean_step(env) if self.lean else None) or env.step for env in self.envs]
 
     def returns(self, policy: Any) -> np.ndarray:
         """Return of each rollout; ``policy`` maps a batch of observations to a batch of actions."""
@@ -73,7 +82,7 @@ class Evaluator:
             idx = np.flatnonzero(alive)
             actions = policy(obs[idx].astype(np.float32))
             for j, i in enumerate(idx):
-                o, r, term, trunc, _ = self.envs[i].step(actions[j])
+                o, r, term, trunc, _ = self.steps[i](actions[j])
                 obs[i] = o
                 totals[i] += float(r)
                 if term or trunc:

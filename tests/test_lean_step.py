@@ -1,0 +1,88 @@
+"""The lean evaluation step against gymnasium's own step: the same values, or not used at all."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+
+from tips.agents.bc import BCPolicy
+from tips.lean_step import lean_step
+from tips.rollout import Evaluator
+from tips.tasks import get_task
+
+
+def _same_steps(real: gym.Env, twin: gym.Env, seeds: list[int], low: np.ndarray, high: np.ndarray) -> int:
+    """Step ``real`` with its own step and ``twin`` with the lean one on the same actions; assert every
+    result and the simulation state equal; return the steps compared."""
+    step = lean_step(twin)
+    assert step is not None
+    rng = np.random.default_rng(11)
+    compared = 0
+    for seed in seeds:
+        a, _ = real.reset(seed=seed)
+        b, _ = twin.reset(seed=seed)
+        np.testing.assert_array_equal(a, b)
+        done = False
+        while not done:
+            # beyond the limits too: ActionLimit clips them
+            action = rng.uniform(1.5 * low, 1.5 * high).astype(np.float32)
+            ours = step(action)
+            theirs = real.step(action)
+            np.testing.assert_array_equal(ours[0], theirs[0])
+            assert ours[1] == theirs[1] and type(ours[1]) is type(theirs[1])
+            assert ours[2:4] == theirs[2:4]
+            compared += 1
+            done = theirs[2] or theirs[3]
+        for field in ("qpos", "qvel", "qacc", "ctrl", "xpos"):
+            np.testing.assert_array_equal(getattr(real.unwrapped.data, field), getattr(twin.unwrapped.data, field))
+    return compared
+
+
+def test_the_reacher_step_gives_what_gymnasium_gives_to_the_episode_limit() -> None:
+    task = get_task("reacher")
+    low, high = task.action_bounds()
+    compared = _same_steps(task.make_env(), task.make_env(), [3, 41, 2**31 - 1], low, high)
+    assert compared == 3 * task.max_steps  # every episode ran to its limit, and truncated there
+
+
+def test_the_reward_weights_and_the_time_limit_are_the_environment_s() -> None:
+    def make() -> gym.Env:
+        return gym.make("Reacher-v5", max_episode_steps=37, reward_dist_weight=0.7, reward_control_weight=0.3)
+
+    space = make().action_space
+    assert _same_steps(make(), make(), [5, 6], space.low, space.high) == 2 * 37
+
+
+def test_a_chain_it_does_not_know_is_left_to_gymnasium() -> None:
+    assert lean_step(get_task("cartpole").make_env()) is None
+    assert lean_step(get_task("lunarlander").make_env()) is None
+    reacher = get_task("reacher")
+    assert lean_step(gym.wrappers.ClipReward(reacher.make_env(), -1.0, 0.0)) is None  # changes the reward
+    assert lean_step(gym.make("Reacher-v5", disable_env_checker=True)) is None  # no checker where we expect it
+    assert lean_step(reacher.make_env(render_mode="rgb_array")) is None
+
+
+def test_before_a_reset_it_raises_what_gymnasium_raises() -> None:
+    env = get_task("reacher").make_env()
+    step = lean_step(env)
+    assert step is not None
+    with pytest.raises(ResetNeeded):
+        step(np.zeros(2, dtype=np.float32))
+
+
+def test_a_lean_evaluation_returns_what_gymnasium_s_steps_return() -> None:
+    task = get_task("reacher")
+    policy = BCPolicy.untrained(task, seed=2).policy
+    seeds = (8, 9, 10)
+    lean, plain = Evaluator(task, seeds), Evaluator(task, seeds, lean=False)
+    try:
+        assert all(s is not e.step for s, e in zip(lean.steps, lean.envs, strict=True))
+        assert all(s == e.step for s, e in zip(plain.steps, plain.envs, strict=True))
+        first = lean.returns(policy)
+        np.testing.assert_array_equal(first, plain.returns(policy))
+        np.testing.assert_array_equal(lean.returns(policy), first)  # and again, from its reset
+    finally:
+        lean.close()
+        plain.close()
