@@ -72,3 +72,31 @@ def assert_same_data(a: Path, b: Path) -> None:
     for name in left:
         pd.testing.assert_frame_equal(left[name].reset_index(drop=True), right[name].reset_index(drop=True),
                                       obj=name)
+
+
+def children(pid: int) -> set[int]:
+    """The pool's worker processes: children of ``pid`` that are spawned Python workers or forks of it
+    (same command line; the spawn start uses a helper too)."""
+    try:
+        parent_cmdline = (Path("/proc") / str(pid) / "cmdline").read_bytes()
+    except OSError:
+        return set()
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                cmdline = (entry / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and (b"spawn_main" in cmdline or cmdline == parent_cmdline):
+                found.add(int(entry.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"

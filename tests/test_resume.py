@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, assert_same_data, small_protocol, study
+from helpers import ROOT, alive, assert_same_data, children, small_protocol, study
 
 from study import design
 from study.faults import PHASES
@@ -175,34 +175,6 @@ def test_the_worker_guard_starts_before_any_heavy_import() -> None:
            "if m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and result.stdout.strip() == "[]", result.stdout + result.stderr
-
-
-def children(pid: int) -> set[int]:
-    """The pool's worker processes: children of ``pid`` that are spawned Python workers or forks of it
-    (same command line; the spawn start uses a helper too)."""
-    try:
-        parent_cmdline = (Path("/proc") / str(pid) / "cmdline").read_bytes()
-    except OSError:
-        return set()
-    found = set()
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-                cmdline = (entry / "cmdline").read_bytes()
-            except OSError:
-                continue
-            if int(fields[1]) == pid and (b"spawn_main" in cmdline or cmdline == parent_cmdline):
-                found.add(int(entry.name))
-    return found
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def test_the_conditions_that_explore_start_from_the_sets_one_exploration(clean: tuple[Path, Path]) -> None:

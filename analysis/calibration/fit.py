@@ -30,7 +30,8 @@ chosen; its loss there is the study's loss (with none to judge again: the best t
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
 SQLite storage file: running again with the same file resumes each study where it stopped (a
-resumed study's sampler is reseeded, so its later trials differ from an uninterrupted run's). A study
+resumed study's sampler is reseeded, so its later trials differ from an uninterrupted run's; a trial a
+killed run left running is marked failed, and a start among them is enqueued again). A study
 records what its objective was made of (targets, settings other than the budget, the fit's version);
 a storage whose study was made of something else is refused, never mixed into.
 
@@ -55,6 +56,7 @@ import pandas as pd
 
 from analysis.calibration import agreement, simulate, space, targets
 from study.errors import UsageError
+from study.executors import worker_start
 from study.teacher_profile import draw_teacher
 from tips.seeding import stable_hash
 from tips.tasks import Task, get_task
@@ -205,6 +207,13 @@ def run_study(job: Job) -> StudyResult:
                   else "an earlier version of the fit")
         raise UsageError(f"{job.storage.removeprefix('sqlite:///')}: its study {job.name!r} was fitted with "
                          f"{differ}; give --out another path (or remove that file) to fit afresh")
+    for stale in study.trials:
+        if stale.state == optuna.trial.TrialState.RUNNING:
+            # a killed run's trial, never finished (`calibrate_store` lets one fit at a time write a storage):
+            # marked failed, and a start it was running is enqueued again
+            study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
+            if "fixed_params" in stale.system_attrs:
+                study.enqueue_trial(stale.system_attrs["fixed_params"])
     if not study.trials:
         study.set_user_attr("objective", made_of)
         for values in (start, *({**start, **change} for change in job.also)):
@@ -398,9 +407,16 @@ def _pool_map(fn: Callable[[Job], StudyResult], jobs: list[Job], workers: int) -
         return [fn(j) for j in jobs]
     # the longest studies first, so that the pool ends together
     order = sorted(range(len(jobs)), key=lambda i: -_expected_cost(jobs[i]))
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    with _pool(workers) as pool:
         futures = {i: pool.submit(fn, jobs[i]) for i in order}
         return [futures[i].result() for i in range(len(jobs))]
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    """Spawned workers that exit as soon as this process is gone (`study.executors.worker_start`): a killed
+    fit leaves none behind to go on writing trials into its storage."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=worker_start,
+                               initargs=(os.getpid(),))
 
 
 def _expected_cost(job: Job) -> float:
@@ -480,7 +496,7 @@ def _check_simulation(tasks: dict[str, Task], overrides: dict[str, dict[str, Any
     the horizon): their episodes, and their teleoperation's agreement (`agreement.values`)."""
     jobs = [(t, overrides[t], profile_tasks[t], settings, cap) for t in tasks]
     if settings.workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=settings.workers, mp_context=get_context("spawn")) as pool:
+        with _pool(settings.workers) as pool:
             results = list(pool.map(_check_task, jobs))
     else:
         results = [_check_task(j) for j in jobs]

@@ -4,13 +4,18 @@ Writes, next to ``out`` (e.g. ``protocols/calibrated-2020.yaml``):
 
 - ``out``: the profile (`study.teacher_profile`), with a header saying how it was fitted;
 - ``<stem>.fit.json``: the people's targets beside the check simulation's, with the losses;
-- ``<stem>.optuna.db``: the Optuna studies (running again resumes them).
+- ``<stem>.optuna.db``: the Optuna studies (running again resumes them). One fit at a time writes it:
+  a second `study calibrate` into the same storage while one runs is refused.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -85,8 +90,9 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
     task_objects = {t: get_task(t, **overrides[t]) for t in chosen}
     storage = out.with_suffix(".optuna.db")
     steps = data.steps[data.steps["task"].isin(chosen)] if data.steps is not None else None
-    result = fit.calibrate(episodes, tlx, task_objects, overrides, protocol.episodes.max_per_condition, storage,
-                           settings, on_stage=progress, steps=steps)
+    with sole_writer(storage):
+        result = fit.calibrate(episodes, tlx, task_objects, overrides, protocol.episodes.max_per_condition, storage,
+                               settings, on_stage=progress, steps=steps)
     imports = provenance(data)
     result.profile["calibration"]["data"] = str(data_dir)
     result.profile["calibration"]["imports"] = imports
@@ -112,6 +118,28 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
         "check": [{k: _plain(v) for k, v in row.items()} for row in result.check.to_dict(orient="records")],
     }, indent=1), encoding="utf-8")
     return CalibrationRun(out, fit_json, storage, result)
+
+
+@contextmanager
+def sole_writer(storage: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the fit's storage file while fitting; UsageError if another process holds it.
+
+    Two fits into one storage would run the same studies at once and mix their trials. The lock is a
+    ``flock`` on the file itself, which SQLite's own (POSIX) locks do not interact with on Linux; it is
+    let go when the fit ends or its process dies.
+    """
+    fd = os.open(storage, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise UsageError(f"{storage}: another `study calibrate` is fitting into this storage now; wait for it "
+                             "to end, or give --out another path") from None
+        yield
+    finally:
+        # closing any descriptor of a file drops this process's POSIX locks on it, SQLite's too: so only
+        # here, after the fit, when no transaction of this process is open
+        os.close(fd)
 
 
 def _plain(v: Any) -> Any:
