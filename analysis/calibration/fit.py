@@ -5,8 +5,7 @@ Stages, per task of the people's store:
 1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` and
    ``teleop_agreement`` (where the people's steps were recorded: `agreement`) of the space's
    teleoperation condition (short teleoperation runs, no learning): a cheap first
-   estimate, where stage 2 starts. Two starts are enqueued: today's teacher (`space.PERCEPTION_START`), and
-   the same with the error probability the people's agreement alone would give (`space.error_start`);
+   estimate, where stage 2 starts;
 2. teaching (per method, jointly with the perception of the method's space): `space.PERCEPTION`,
    `space.teaching_params` and one spread, on the space's teleoperation targets and the method's
    ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
@@ -72,11 +71,11 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 8  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 7  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
-# 7: the error probability varies between people too; 8: perception studies also start where the agreement points
+# 7: the error probability varies between people too
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -439,14 +438,9 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     cut = pd.concat([targets.per_set(_cut(episodes, settings.horizon)), agreeing], ignore_index=True)
     whole = targets.per_set(episodes)  # whether people taught to the cap is read off their whole runs
     fixed = {(t, m): space.stop_rule_fixed(_episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
-    jobs = []
-    for t in tasks:
-        for sp in ("state", "action"):
-            return_target, agreement_target = _teleop_targets(SPACE_OF_TELEOP[sp])
-            people = _people_targets(cut, t, lambda x, c=(return_target, agreement_target): x in c)
-            start = space.error_start(people.get(agreement_target, (None, None))[0])
-            jobs.append(Job(url, f"{t}/perception/{sp}", "perception", t, overrides[t], sp, people, settings, cap,
-                            also=(start,) if start else ()))
+    jobs = [Job(url, f"{t}/perception/{sp}", "perception", t, overrides[t], sp,
+                _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c)), settings, cap)
+            for t in tasks for sp in ("state", "action")]
     say(f"perception: {len(jobs)} studies of {settings.budget} trials")
     perception = {(j.task, j.unit): r for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
     jobs = [Job(url, f"{t}/teaching/{m}", "teaching", t, overrides[t], m,

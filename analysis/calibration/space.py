@@ -81,17 +81,6 @@ TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episo
                   "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3, "stop_spread": 0.3}
 
 
-def error_start(agreement: float | None) -> dict[str, float]:
-    """A second start of a perception study: the error probability that alone would give the people's
-    agreement of their teleoperation keys with the perceived rule (each wrong key disagrees, every other
-    key agrees). The search's own start keeps today's teacher's; this one is where the target points.
-    Empty without the people's agreement."""
-    if agreement is None or not math.isfinite(agreement):
-        return {}
-    error = next(q for q in PERCEPTION if q.name == "error_probability")
-    return {"error_probability": round(min(max(1.0 - float(agreement), error.low), error.high), 4)}
-
-
 def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, float]:
     """A second start of a teaching study, its stop rule read off the people's episodes taught: never
     before the fewest any of them taught, and their relative spread as a uniform range's (sqrt(3) sd /
