@@ -11,7 +11,7 @@ from pathlib import Path
 
 import optuna
 import pytest
-from helpers import ROOT, alive, children, study
+from helpers import ROOT, children, study, survivors
 
 from analysis.calibration import fit
 from analysis.calibration.run import sole_writer
@@ -56,13 +56,7 @@ def test_a_fit_killed_mid_trial_leaves_no_worker_behind_and_its_running_trials_f
     assert len(workers) >= 2 and running(storage) >= 2, "the fit's workers never ran a trial"
     proc.send_signal(signal.SIGTERM)
     proc.wait(10)
-    deadline = time.time() + 5
-    while any(alive(w) for w in workers) and time.time() < deadline:
-        time.sleep(0.05)
-    left = [w for w in workers if alive(w)]
-    for w in left:
-        os.kill(w, signal.SIGKILL)
-    assert left == []  # no orphan goes on writing trials into the storage
+    assert survivors(workers) == []  # no orphan goes on writing trials into the storage
     stale = [t for ts in trials(storage).values() for t in ts if t.state == optuna.trial.TrialState.RUNNING]
     assert stale  # what the next fit finds (one of those seen running may have finished before the kill)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, alive, assert_same_data, children, small_protocol, study
+from helpers import ROOT, assert_same_data, children, small_protocol, study, survivors
 
 from study import design
 from study.faults import PHASES
@@ -157,13 +157,7 @@ def test_killing_simulate_leaves_no_worker_running(tmp_path: Path, when: str) ->
         time.sleep(1.0)
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)
-    deadline = time.time() + 5
-    while any(alive(w) for w in workers) and time.time() < deadline:
-        time.sleep(0.05)
-    left = [w for w in workers if alive(w)]
-    for w in left:
-        os.kill(w, signal.SIGKILL)
-    assert left == []
+    assert survivors(workers) == []
     if when == "running":
         study("simulate", "--protocol", str(protocol), "--data-dir", str(tmp_path / "data"), "--workers", "2")
 
