@@ -50,10 +50,12 @@ def test_a_fit_killed_mid_trial_leaves_no_worker_behind_and_its_running_trials_f
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     workers: set[int] = set()
     deadline = time.time() + 180
-    while time.time() < deadline and not (len(workers) >= 2 and running(storage) >= 2):
+    # (one study may be done within a second: CartPole's action-space perception is that cheap)
+    while time.time() < deadline and not (len(workers) >= 2 and running(storage) >= 1):
         workers |= children(proc.pid)
         time.sleep(0.05)
-    assert len(workers) >= 2 and running(storage) >= 2, "the fit's workers never ran a trial"
+    assert len(workers) >= 2 and running(storage) >= 1, "the fit's workers never ran a trial"
+    workers |= children(proc.pid)  # every worker alive at the kill
     proc.send_signal(signal.SIGTERM)
     proc.wait(10)
     assert survivors(workers) == []  # no orphan goes on writing trials into the storage
