@@ -81,11 +81,9 @@ def _reacher_step(env: gym.Env, sim: ReacherEnv, checker: PassiveEnvChecker, ord
         mujoco.mj_step(model, data, nstep=frame_skip)
         mujoco.mj_rnePostConstraint(model, data)
         # ReacherEnv._get_obs, then _get_rew
-        xpos = data.xpos
-        theta = data.qpos.flatten()[:2]
-        obs = np.concatenate([np.cos(theta), np.sin(theta), data.qpos.flatten()[2:], data.qvel.flatten()[:2],
-                              (xpos[fingertip] - xpos[target])[:2]])
-        vec = xpos[fingertip] - xpos[target]
+        qpos = data.qpos.flatten()
+        vec = data.xpos[fingertip] - data.xpos[target]  # gymnasium computes it twice, the same each time
+        obs = np.concatenate([np.cos(qpos[:2]), np.sin(qpos[:2]), qpos[2:], data.qvel.flatten()[:2], vec[:2]])
         reward_dist = -np.linalg.norm(vec) * dist_weight
         reward_ctrl = -np.square(action).sum() * control_weight
         # TimeLimit.step
