@@ -135,7 +135,7 @@ def test_a_spread_becomes_a_range_within_the_search_bounds() -> None:
 
 def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -> None:
     people = {"teleop_return/teleop_action": (0.5, 0.1)}
-    settings = fit.Settings(budget=2, seed=1, people=2, teleop_episodes=1, select=0)  # the best trial wins
+    settings = fit.Settings(budget=2, seed=1, people=2, perception_teleop_episodes=1, select=0)  # the best trial wins
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
                   "action", people, settings, cap=50)
     first = fit.run_study(job)
@@ -144,10 +144,10 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
     twin = fit.run_study(fit.Job(f"sqlite:///{tmp_path / 't.db'}", *list(vars(job).values())[1:]))
     assert twin.loss == first.loss and twin.profile == first.profile  # same seed, same data: same fit
     more = fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people,
-                                 fit.Settings(budget=3, seed=1, people=2, teleop_episodes=1, select=0), 50))
+                                 fit.Settings(budget=3, seed=1, people=2, perception_teleop_episodes=1, select=0), 50))
     assert more.trials == 3 and more.loss <= first.loss  # resumed: one trial more, the best kept
     assert more.resumed == 2  # and it says how many trials its time does not include
-    other = fit.Settings(budget=4, seed=1, people=2, teleop_episodes=2)  # another objective: never mixed in
+    other = fit.Settings(budget=4, seed=1, people=2, perception_teleop_episodes=2)  # another objective: never mixed in
     with pytest.raises(UsageError, match="teleop_episodes"):
         fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people, other, 50))
     with pytest.raises(UsageError, match="targets"):
@@ -157,7 +157,7 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
 
 def test_a_perception_study_simulates_the_agreement_of_its_teleoperation_keys(tmp_path: Path) -> None:
     people = {"teleop_return/teleop_action": (0.5, 0.1), "teleop_agreement/teleop_action": (0.85, 0.05)}
-    settings = fit.Settings(budget=2, seed=1, people=2, teleop_episodes=1, select=0)
+    settings = fit.Settings(budget=2, seed=1, people=2, perception_teleop_episodes=1, select=0)
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
                   "action", people, settings, cap=50)
     result = fit.run_study(job)
@@ -178,7 +178,7 @@ def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_
     import optuna
 
     people = {"teleop_return/teleop_action": (0.5, 0.1)}
-    settings = fit.Settings(budget=4, seed=1, people=2, teleop_episodes=1, select=2, select_people=2)
+    settings = fit.Settings(budget=4, seed=1, people=2, perception_teleop_episodes=1, select=2, select_people=2)
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
                   "action", people, settings, cap=50)
     assert (list(fit.fit_people(job)), list(fit.selection_people(job))) == ([1, 2], [3, 4])  # others
@@ -220,6 +220,33 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
     with pytest.raises(UsageError, match="also"):  # other starts: another study, never resumed into
         fit.run_study(fit.Job(job.storage, job.name, job.stage, job.task, {}, job.unit, people, settings, 50,
                               start=start, also=({"min_episodes": 8},)))
+
+
+def test_a_teaching_study_teleoperates_as_many_episodes_as_the_people_did_drawn_per_person() -> None:
+    counts = {"teleop_episodes": 3, "range": [1, 5]}
+    settings = fit.Settings(seed=1, people_teaching=6, horizon=1)  # teleop_episodes None: the people's counts
+    job = fit.Job("", "cartpole/teaching/dcoach", "teaching", "cartpole", {}, "dcoach",
+                  {"teleop_return/teleop_action": (0.4, 0.1)}, settings, cap=50, teleop=counts)
+    assert fit.teleop_episodes(job) is None
+    profile: dict = {"teacher": {"action_model": "perceived", "error_probability": 0.3, "reaction_delay": 4},
+                     "variation": {}}  # a sloppy teleoperator: every episode's return its own
+    sim = fit.simulate.TaskSimulator(get_task("cartpole"), 1)
+    rows: list[dict] = []
+    for person in fit.fit_people(job):
+        counted = fit.with_teleop_counts(profile, counts)
+        drawn = fit.draw_teacher(counted["teacher"], counted["variation"], settings.seed, person)
+        rows += sim.run("teleop_action", drawn, person, 50, stop=True)
+    episodes = pd.DataFrame(rows).groupby("participant")
+    assert set(episodes.size()) <= set(range(1, 6)) and episodes.size().nunique() > 1  # drawn from the range
+    assert episodes["normalised_return"].nunique().max() > 1
+    values = fit._simulate(job, sim, profile, fit.fit_people(job))
+    sim.close()
+    teleop = values[values["target"] == "teleop_return/teleop_action"].set_index("participant")["value"]
+    assert teleop.to_dict() == pytest.approx(episodes["normalised_return"].mean().to_dict())  # those episodes
+    short = fit.Job(**{**vars(job), "settings": fit.Settings(seed=1, people_teaching=6, horizon=1,
+                                                             teleop_episodes=1)})
+    assert fit.teleop_episodes(short) == 1 and fit.objective_of(short)["teleop"] == {}
+    assert fit.objective_of(job)["teleop"] == counts  # a study made with other counts is never resumed into
 
 
 def test_the_stop_rule_start_never_stops_before_the_fewest_episodes_any_person_taught() -> None:

@@ -4,8 +4,8 @@ Stages, per task of the people's store:
 
 1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` and
    ``teleop_agreement`` (where the people's steps were recorded: `agreement`) of the space's
-   teleoperation condition (short teleoperation runs, no learning): a cheap first
-   estimate, where stage 2 starts;
+   teleoperation condition (short teleoperation runs, ``perception_teleop_episodes``, no teaching): a cheap
+   first estimate, where stage 2 starts;
 2. teaching (per method, jointly with the perception of the method's space): `space.PERCEPTION`,
    `space.teaching_params` and one spread, on the space's teleoperation targets and the method's
    ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
@@ -17,7 +17,12 @@ Stages, per task of the people's store:
    only rule with no spread between people) and the rest searched with one start. Runs
    are whole (to the teacher's own stop or the people's cap) on both sides unless ``horizon`` cuts
    them (a cut run cannot show how long people teach);
-3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation);
+3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation:
+   `teleop_counts`). Stage 2 and the check simulation already draw them so (``teleop_episodes`` None):
+   a set's mean return and agreement then average over as many episodes as a person's did, so that
+   they are like the people's - state-space teleoperation improves over its episodes as its model of
+   the dynamics learns, and over 3 episodes each the episodes' own noise would widen the spread
+   between simulated people, which the fit would make up for by narrowing the people's spread;
 4. the NASA-TLX response model (per task): bounded least squares of the people's mean rating per
    condition and subscale on the simulated experiences (feedback rate, returns seen, failures seen,
    episodes, minutes) of a check simulation of the fitted teachers, with no per-method or per-space
@@ -71,11 +76,12 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 7  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 8  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
-# 7: the error probability varies between people too
+# 7: the error probability varies between people too;
+# 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them)
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -87,7 +93,8 @@ class Settings:
     seed: int = 0
     people: int = 4  # simulated people per trial of a perception study, and of the check simulation
     people_teaching: int = 3  # simulated people per trial of a teaching study
-    teleop_episodes: int = 3  # per simulated person and trial
+    teleop_episodes: int | None = None  # per simulated person of a teaching study and the check (None: the people's)
+    perception_teleop_episodes: int | None = 3  # per simulated person of a perception study (None: the people's)
     horizon: int | None = None  # teaching episodes per person and trial, people's runs cut there too (None: whole)
     workers: int = 1
     select: int = 3  # a study's best trials simulated again with ``select_people`` other people; the best then wins
@@ -110,6 +117,7 @@ class Job:
     start: dict[str, Any] = field(default_factory=dict)  # the first trial's values (default: the stage's start)
     also: tuple[dict[str, Any], ...] = ()  # more trials enqueued after the first: changes to its values
     fixed: dict[str, Any] = field(default_factory=dict)  # teacher fields set, not searched (`space.stop_rule_fixed`)
+    teleop: dict[str, Any] = field(default_factory=dict)  # the people's teleoperation episodes (`teleop_counts`)
 
 
 @dataclass
@@ -162,9 +170,12 @@ def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], pe
     rows: list[dict[str, Any]] = []
     teleop = SPACE_OF_TELEOP[job.unit if job.stage == "perception" else METHOD_SPACE[job.unit]]
     steps: list[pd.DataFrame] | None = [] if f"teleop_agreement/{teleop}" in job.people else None
+    n = teleop_episodes(job)
+    # None: as the fitted profile will have it, the teacher stops teleoperating at this person's drawn count
+    profile = with_teleop_counts(profile, job.teleop) if n is None else profile
     for person in people:
         params = draw_teacher(profile["teacher"], profile["variation"], s.seed, person)
-        rows += sim.run(teleop, params, person, s.teleop_episodes, stop=False, steps=steps)
+        rows += sim.run(teleop, params, person, job.cap if n is None else n, stop=n is None, steps=steps)
         if job.stage == "teaching":
             rows += sim.run(job.unit, params, person, teaching_episodes(s, job.cap))
     values = targets.per_set(simulate.frame(rows))
@@ -172,6 +183,18 @@ def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], pe
         values = pd.concat([values, agreement.values(pd.concat(steps, ignore_index=True), {sim.task.name: sim.task})],
                            ignore_index=True)
     return values
+
+
+def with_teleop_counts(profile: dict[str, Any], counts: dict[str, Any]) -> dict[str, Any]:
+    """``profile`` whose teacher stops teleoperating after the people's episode count (`teleop_counts`),
+    drawn per person from its range where the people's counts differ; ``profile`` itself for no counts."""
+    if not counts:
+        return profile
+    teacher = {**profile["teacher"], "teleop_episodes": counts["teleop_episodes"]}
+    variation = dict(profile["variation"])
+    if counts["range"][0] != counts["range"][1]:
+        variation["teleop_episodes"] = list(counts["range"])
+    return {**profile, "teacher": teacher, "variation": variation}
 
 
 def run_study(job: Job) -> StudyResult:
@@ -265,6 +288,12 @@ def _judge_again(job: Job, study: Any, sim: simulate.TaskSimulator, trial: Any, 
     return float(judged["loss"]), {k: float(v) for k, v in judged["parts"].items()}
 
 
+def teleop_episodes(job: Job) -> int | None:
+    """Teleoperation episodes of each simulated person in ``job``'s study (None: the people's, drawn)."""
+    s = job.settings
+    return s.perception_teleop_episodes if job.stage == "perception" else s.teleop_episodes
+
+
 def objective_of(job: Job) -> dict[str, Any]:
     """What a study's losses depend on, apart from the budget: resuming is only sound when it is equal."""
     s = job.settings
@@ -272,7 +301,8 @@ def objective_of(job: Job) -> dict[str, Any]:
             "unit": job.unit, "cap": job.cap, "also": [dict(sorted(a.items())) for a in job.also],
             "fixed": dict(sorted(job.fixed.items())),
             "seed": s.seed, "people": s.people,
-            "people_teaching": s.people_teaching, "teleop_episodes": s.teleop_episodes, "horizon": s.horizon,
+            "people_teaching": s.people_teaching, "horizon": s.horizon, "teleop_episodes": teleop_episodes(job),
+            "teleop": job.teleop if teleop_episodes(job) is None else {},
             "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())}}
 
 
@@ -421,7 +451,7 @@ def _pool(workers: int) -> ProcessPoolExecutor:
 
 def _expected_cost(job: Job) -> float:
     per_step = {"cartpole": 1.0, "reacher": 3.0, "lunarlander": 2.0}.get(job.task, 1.0)
-    teleop = job.settings.teleop_episodes
+    teleop = teleop_episodes(job) or job.teleop.get("teleop_episodes", 1)
     return per_step * (teleop + teaching_episodes(job.settings, job.cap) if job.stage == "teaching" else teleop)
 
 
@@ -438,8 +468,10 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     cut = pd.concat([targets.per_set(_cut(episodes, settings.horizon)), agreeing], ignore_index=True)
     whole = targets.per_set(episodes)  # whether people taught to the cap is read off their whole runs
     fixed = {(t, m): space.stop_rule_fixed(_episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
+    counts = {(t, sp): teleop_counts(episodes, t, SPACE_OF_TELEOP[sp], cap) for t in tasks for sp in SPACE_OF_TELEOP}
     jobs = [Job(url, f"{t}/perception/{sp}", "perception", t, overrides[t], sp,
-                _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c)), settings, cap)
+                _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c)), settings, cap,
+                teleop=counts[(t, sp)])
             for t in tasks for sp in ("state", "action")]
     say(f"perception: {len(jobs)} studies of {settings.budget} trials")
     perception = {(j.task, j.unit): r for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
@@ -449,7 +481,7 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
                 settings, cap, start=perception[(t, sp)].params,
                 also=() if fixed[(t, m)] else tuple(
                     a for a in [space.stop_rule_start(_episode_counts(cut, t, m), cap)] if a),
-                fixed=fixed[(t, m)])
+                fixed=fixed[(t, m)], teleop=counts[(t, sp)])
             for t in tasks for m, sp in METHOD_SPACE.items()]
     say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r
@@ -458,12 +490,7 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     for t in tasks:
         profile_tasks[t] = {}
         for sp in ("state", "action"):
-            prof = teaching[(t, sp)].profile
-            counts = teleop_counts(episodes, t, SPACE_OF_TELEOP[sp], cap)
-            prof["teacher"]["teleop_episodes"] = counts["teleop_episodes"]
-            if counts["range"][0] != counts["range"][1]:
-                prof["variation"]["teleop_episodes"] = counts["range"]
-            profile_tasks[t][sp] = _clean(prof)
+            profile_tasks[t][sp] = _clean(with_teleop_counts(teaching[(t, sp)].profile, counts[(t, sp)]))
     say("NASA-TLX model and the check simulation")
     check_rows, check_agreeing = _check_simulation(tasks, overrides, profile_tasks, settings, cap)
     for t, task in tasks.items():
@@ -517,8 +544,13 @@ def _check_task(job: tuple[str, dict[str, Any], dict[str, Any], Settings, int]) 
                            ("tips", "state")):
             params = draw_teacher(prof[sp]["teacher"], prof[sp]["variation"], settings.seed, person)
             teleop = method.startswith("teleop")
-            n = min(settings.teleop_episodes, cap) if teleop else teaching_episodes(settings, cap)
-            rows += sim.run(method, params, person, n, stop=not teleop, steps=steps if teleop else None)
+            if not teleop:
+                n, stop = teaching_episodes(settings, cap), True
+            elif settings.teleop_episodes is None:  # the profile's drawn count stops the teacher
+                n, stop = cap, True
+            else:
+                n, stop = min(settings.teleop_episodes, cap), False
+            rows += sim.run(method, params, person, n, stop=stop, steps=steps if teleop else None)
     sim.close()
     return simulate.frame(rows), agreement.values(pd.concat(steps, ignore_index=True), {name: sim.task})
 
