@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
 
+from analysis.calibration.simulate import TaskSimulator
 from tips.agents.bc import BCPolicy
 from tips.lean_step import lean_step
 from tips.rollout import Evaluator
 from tips.tasks import get_task
+from tips.teachers import TeacherParams
 
 
 def _same_steps(real: gym.Env, twin: gym.Env, seeds: list[int], low: np.ndarray, high: np.ndarray) -> int:
@@ -86,3 +88,17 @@ def test_a_lean_evaluation_returns_what_gymnasium_s_steps_return() -> None:
     finally:
         lean.close()
         plain.close()
+
+
+def test_the_fit_s_teaching_runs_step_lean_with_the_same_episodes() -> None:
+    task = get_task("reacher", max_steps=60, n_explore=120, fdm_epochs=2, fdm_updates_per_episode=4,
+                    n_action_samples=40)
+    params = TeacherParams(feedback_probability=1.0, min_episodes=3)
+    runs = {}
+    for lean in (True, False):
+        sim = TaskSimulator(task, 3, lean=lean)
+        assert (sim.step == sim._env.step) is not lean  # lean: not gymnasium's step
+        runs[lean] = [sim.run(method, params, 1, 3) for method in ("tips", "teleop_state", "dcoach")]
+        sim.close()
+    assert runs[True] == runs[False]  # every episode's return, length and feedback, value for value
+    assert any(r["feedback_rate"] > 0 for run in runs[True] for r in run)  # the teachers taught

@@ -1,4 +1,5 @@
-"""An environment's step without gymnasium's Python around the physics, for evaluation rollouts.
+"""An environment's step without gymnasium's Python around the physics, for evaluation rollouts and
+the calibration fit's in-memory teaching runs.
 
 The policy's evaluation after every learning episode is most of a Reacher study's environment steps
 (10 rollouts of 500 steps per episode), and in gymnasium's Reacher about half of a step is Python

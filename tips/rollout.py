@@ -34,8 +34,11 @@ class EpisodeResult:
         return self.feedback_steps / max(self.length, 1)
 
 
-def run_episode(env: gym.Env, agent: Any, teacher: Any, seed: int) -> EpisodeResult:
-    """One episode of ``agent`` with ``teacher`` giving feedback before every step."""
+def run_episode(env: gym.Env, agent: Any, teacher: Any, seed: int,
+                step: Callable[[Any], tuple] | None = None) -> EpisodeResult:
+    """One episode of ``agent`` with ``teacher`` giving feedback before every step; ``step``: ``env``'s
+    step to use (`tips.lean_step.lean_step` of ``env``; default ``env.step``)."""
+    step = step or env.step
     obs, _ = env.reset(seed=seed)
     teacher.reset()
     last_action = None
@@ -44,7 +47,7 @@ def run_episode(env: gym.Env, agent: Any, teacher: Any, seed: int) -> EpisodeRes
     while not (terminated or truncated or stopped):
         fb = teacher.feedback(obs, last_action)
         action = agent.act(obs, fb)
-        obs, reward, terminated, truncated, _ = env.step(action)
+        obs, reward, terminated, truncated, _ = step(action)
         agent.observe(obs)
         total += float(reward)
         length += 1

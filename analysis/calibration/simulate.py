@@ -17,6 +17,7 @@ import pandas as pd
 
 from analysis.calibration.targets import EPISODE_COLUMNS
 from tips.agents import get_method, make_agent
+from tips.lean_step import lean_step
 from tips.rollout import episode_seeds, run_episode
 from tips.tasks import Task
 from tips.teachers import TeacherParams, make_teacher
@@ -58,11 +59,14 @@ class _Recording:
 class TaskSimulator:
     """Runs simulated people on one task; prepared agents are cached per method."""
 
-    def __init__(self, task: Task, seed: int) -> None:
+    def __init__(self, task: Task, seed: int, lean: bool = True) -> None:
         self.task = task
         self.seed = seed
         self._prepared: dict[str, Any] = {}
         self._env = task.make_env()
+        # with ``lean``, the episodes step through `tips.lean_step` where it knows the environment: the same
+        # values as its own step, without gymnasium's Python around the physics
+        self.step = (lean_step(self._env) if lean else None) or self._env.step
 
     def agent(self, method: str) -> Any:
         """A fresh copy of the method's agent after its exploration phase."""
@@ -82,7 +86,7 @@ class TaskSimulator:
         teacher = make_teacher(spec.teacher, self.task, params, seed)
         rows = []
         for k, env_seed in enumerate(episode_seeds(seed, max_episodes)):
-            result = run_episode(self._env, agent, teacher, env_seed)
+            result = run_episode(self._env, agent, teacher, env_seed, self.step)
             rows.append({"participant": person, "task": self.task.name, "condition": method, "method": method,
                          "space": spec.space, "episode": k + 1,
                          "normalised_return": float(self.task.normalise_return(result.episode_return)),
