@@ -42,6 +42,7 @@ from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError
 from study.tlx import validate_answers
 from tips.agents import make_agent
 from tips.dynamics import explore_once
+from tips.lean_step import lean_step
 from tips.rollout import Evaluator
 from tips.tasks import Task
 from tips.teachers.tlx import ConditionExperience
@@ -154,6 +155,9 @@ class ParticipantRun:
         seed = self.assignment.seed
         agent = make_agent(info.method, self.task, design.agent_seed(seed, cid))
         env = self.task.make_env(render_mode=self.participant.render_mode)
+        # the same values as env.step, without gymnasium's Python around the physics where `lean_step`
+        # knows the environment (never a rendering one: a person's)
+        step = lean_step(env) or env.step
         self.participant.begin_condition(info)
         self.progress("condition", participant=self.pid, condition=cid, label=info.label, position=position)
         faults.reached("condition_started")
@@ -174,7 +178,7 @@ class ParticipantRun:
         while not stop and k < info.max_episodes:
             env_seed = (design.practice_seed if info.practice else design.episode_seed)(seed, k)
             try:
-                row = self.run_episode(env, agent, info, k, env_seed, evaluator)
+                row = self.run_episode(env, agent, info, k, env_seed, evaluator, step)
             except _ConditionEnded:
                 self.running_episode = None
                 self.store.set_stop_reason(self.pid, self.tname, self.attempt, cid, "participant")
@@ -279,7 +283,7 @@ class ParticipantRun:
     # ---- episodes and steps
 
     def run_episode(self, env: gym.Env, agent: Any, info: ConditionInfo, k: int, env_seed: int,
-                    evaluator: Evaluator | None) -> Any:
+                    evaluator: Evaluator | None, step: Callable[[Any], tuple] | None = None) -> Any:
         store, participant, task = self.store, self.participant, self.task
         episode_id = store.begin_episode(EpisodeKey(self.pid, self.tname, self.attempt, info.condition, k), env_seed,
                                          info.practice, self.session_id)
@@ -307,7 +311,7 @@ class ParticipantRun:
                 store.mark_interrupted(episode_id, "participant ended the condition during the episode")
                 raise _ConditionEnded
             action = agent.act(obs, fb)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
+            next_obs, reward, terminated, truncated, _ = (step or env.step)(action)
             agent.observe(next_obs)
             store.add_step(episode_id, t, obs, action, fb.h, reward, agent.last.demonstrated, terminated,
                            truncated, time.time())

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
 
 from analysis.calibration.simulate import TaskSimulator
+from study.protocol import load_protocol
+from study.tables import load_tables
 from tips.agents.bc import BCPolicy
 from tips.lean_step import lean_step
 from tips.rollout import Evaluator
@@ -102,3 +109,45 @@ def test_the_fit_s_teaching_runs_step_lean_with_the_same_episodes() -> None:
         sim.close()
     assert runs[True] == runs[False]  # every episode's return, length and feedback, value for value
     assert any(r["feedback_rate"] > 0 for run in runs[True] for r in run)  # the teachers taught
+
+
+REACHER_ONLY = """\
+name: reacher-lean
+seed: 3
+conditions:
+  - {id: teleop_action, method: teleop_action, space: action, label: Drive}
+  - {id: tips, method: tips, space: state, label: Teach}
+tasks:
+  - task: reacher
+    participants: "1"
+    overrides: {n_explore: 200, fdm_epochs: 2, max_steps: 40}
+episodes: {max_per_condition: 2, evaluation_rollouts: 1, practice: 0}
+"""
+
+
+def test_a_session_stores_what_gymnasium_s_own_steps_give(tmp_path: Path) -> None:
+    protocol = tmp_path / "reacher.yaml"
+    protocol.write_text(REACHER_ONLY)
+    env_vars = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1")
+    subprocess.run([sys.executable, "-m", "study_cli", "run", "--participant", "1", "--simulated", "--protocol",
+                    str(protocol), "--data-dir", str(tmp_path / "data")], env=env_vars, check=True,
+                   capture_output=True, timeout=600)
+    tables = load_tables(tmp_path / "data")
+    task = load_protocol(protocol).make_task(1, "reacher")
+    env = task.make_env()
+    assert lean_step(env) is not None  # the session's steps were lean ones
+    obs_cols = [f"obs_{j}" for j in range(task.obs_dim)]
+    act_cols = [f"action_{j}" for j in range(task.action_dim)]
+    episodes = tables["episodes"]
+    assert len(episodes) == 4
+    for e in episodes.itertuples():
+        steps = tables["steps"][(tables["steps"]["condition"] == e.condition)
+                                & (tables["steps"]["episode"] == e.episode)].sort_values("t")
+        obs, _ = env.reset(seed=int(e.seed))
+        for s in steps.itertuples(index=False):
+            row = s._asdict()
+            assert np.array_equal(np.array([row[c] for c in obs_cols], dtype=np.float32), obs.astype(np.float32))
+            obs, reward, *_ = env.step(np.array([row[c] for c in act_cols], dtype=np.float32))
+            assert row["reward"] == reward
+        assert len(steps) == e.length == task.max_steps
+    env.close()
