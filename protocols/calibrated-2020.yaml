@@ -12,12 +12,13 @@ calibration:
     seed: 0
     people: 4
     people_teaching: 3
-    teleop_episodes: 3
+    teleop_episodes: null
+    perception_teleop_episodes: 3
     horizon: null
     workers: 2
     select: 3
     select_people: 6
-  seconds: 2704.0
+  seconds: 3886.5
   storage: calibrated-2020.optuna.db
   loss:
     cartpole/perception/state: 0.6862
@@ -26,12 +27,12 @@ calibration:
     reacher/perception/action: 2.195
     lunarlander/perception/state: 7.9831
     lunarlander/perception/action: 7.8446
-    cartpole/teaching/tips: 4.5587
-    cartpole/teaching/dcoach: 2.6005
-    reacher/teaching/tips: 2.8382
-    reacher/teaching/dcoach: 3.6929
-    lunarlander/teaching/tips: 40.1927
-    lunarlander/teaching/dcoach: 46.0284
+    cartpole/teaching/tips: 3.8166
+    cartpole/teaching/dcoach: 2.632
+    reacher/teaching/tips: 2.7738
+    reacher/teaching/dcoach: 3.431
+    lunarlander/teaching/tips: 17.0547
+    lunarlander/teaching/dcoach: 25.8245
   trials:
     cartpole/perception/state: 48
     cartpole/perception/action: 48
@@ -61,42 +62,42 @@ tasks:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 9
-        dead_band_scale: 2.6417
-        feedback_probability: 0.6946
-        error_probability: 0.0468
-        decision_interval: 1
-        press_steps: 2
-        engagement: 0.9463
-        fatigue: 0.0553
-        thinning: 0.1599
-        min_episodes: 30
-        patience: 5
-        satisfied_return: 0.9695
-        satisfied_episodes: 1
+        reaction_delay: 10
+        dead_band_scale: 2.004
+        feedback_probability: 0.8159
+        error_probability: 0.009
+        decision_interval: 2
+        press_steps: 5
+        engagement: 0.7759
+        fatigue: 0.0927
+        thinning: 0.9381
+        min_episodes: 4
+        patience: 15
+        satisfied_return: 1.065
+        satisfied_episodes: 2
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 6
+        - 5
         - 10
         dead_band_scale:
-        - 1.8372
-        - 3.4463
+        - 0.9528
+        - 3.0553
         feedback_probability:
-        - 0.4831
-        - 0.9061
+        - 0.3879
+        - 1.0
         error_probability:
-        - 0.0326
-        - 0.0611
+        - 0.0043
+        - 0.0137
         engagement:
-        - 0.6581
+        - 0.3689
         - 1.0
         min_episodes:
-        - 6
-        - 50
-        patience:
         - 1
-        - 9
+        - 7
+        patience:
+        - 2
+        - 28
         teleop_episodes:
         - 1
         - 44
@@ -144,19 +145,19 @@ tasks:
         - 25
     tlx:
       base:
-        mental: 0.1356
-        physical: 0.0856
-        temporal: 0.1293
+        mental: 0.1514
+        physical: 0.0303
+        temporal: 0.0862
         performance: 0.0
-        effort: 0.1231
+        effort: 0.0678
         frustration: 0.1757
-      feedback_weight: 0.6661
+      feedback_weight: 0.6936
       performance_weight: 0.4383
-      duration_weight: 0.0
+      duration_weight: 0.041
       error_weight: 0.0
-      time_weight: 0.0
+      time_weight: 0.4679
       participant_sd: 0.1009
-      noise_sd: 0.1344
+      noise_sd: 0.1348
   reacher:
     state:
       teacher:
@@ -165,32 +166,32 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 2
-        dead_band_scale: 1.2635
-        feedback_probability: 0.362
-        error_probability: 0.0869
-        decision_interval: 2
-        press_steps: 8
-        engagement: 0.0331
-        fatigue: 0.0689
-        thinning: 0.8957
+        reaction_delay: 7
+        dead_band_scale: 0.2934
+        feedback_probability: 0.89
+        error_probability: 0.0179
+        decision_interval: 8
+        press_steps: 5
+        engagement: 0.087
+        fatigue: 0.0811
+        thinning: 0.6708
         teleop_episodes: 6
       variation:
         reaction_delay:
-        - 1
-        - 3
+        - 2
+        - 10
         dead_band_scale:
-        - 0.4043
-        - 2.1227
+        - 0.25
+        - 0.497
         feedback_probability:
-        - 0.2
-        - 0.6082
+        - 0.2726
+        - 1.0
         error_probability:
-        - 0.0278
-        - 0.146
+        - 0.0055
+        - 0.0303
         engagement:
-        - 0.02
-        - 0.0556
+        - 0.0266
+        - 0.1473
         teleop_episodes:
         - 3
         - 8
@@ -202,49 +203,49 @@ tasks:
         satisfied_return: 10.0
         satisfied_episodes: 1
         reaction_delay: 1
-        dead_band_scale: 2.5597
-        feedback_probability: 0.4767
-        error_probability: 0.0597
-        decision_interval: 3
-        press_steps: 2
-        engagement: 0.3378
-        fatigue: 0.041
-        thinning: 0.5498
+        dead_band_scale: 6.2429
+        feedback_probability: 0.2883
+        error_probability: 0.0461
+        decision_interval: 2
+        press_steps: 3
+        engagement: 0.3004
+        fatigue: 0.0539
+        thinning: 0.3855
         teleop_episodes: 7
       variation:
         reaction_delay:
         - 0
         - 2
         dead_band_scale:
-        - 1.0102
-        - 4.1092
+        - 2.3354
+        - 8.0
         feedback_probability:
         - 0.2
-        - 0.7652
+        - 0.4688
         error_probability:
-        - 0.0236
-        - 0.0959
+        - 0.0172
+        - 0.075
         engagement:
-        - 0.1333
-        - 0.5423
+        - 0.1124
+        - 0.4884
         teleop_episodes:
         - 5
         - 8
     tlx:
       base:
-        mental: 0.5071
-        physical: 0.4176
-        temporal: 0.3738
+        mental: 0.5075
+        physical: 0.4181
+        temporal: 0.3743
         performance: 0.0
-        effort: 0.4176
+        effort: 0.4181
         frustration: 0.2087
-      feedback_weight: 0.4274
+      feedback_weight: 0.4026
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
       time_weight: 0.0888
       participant_sd: 0.0951
-      noise_sd: 0.1668
+      noise_sd: 0.1669
   lunarlander:
     state:
       teacher:
@@ -254,31 +255,31 @@ tasks:
         satisfied_return: 10.0
         satisfied_episodes: 1
         reaction_delay: 3
-        dead_band_scale: 5.8245
-        feedback_probability: 0.7082
-        error_probability: 0.2473
+        dead_band_scale: 7.7736
+        feedback_probability: 0.7104
+        error_probability: 0.1622
         decision_interval: 1
-        press_steps: 6
-        engagement: 0.3328
-        fatigue: 0.0087
-        thinning: 0.684
+        press_steps: 5
+        engagement: 0.3622
+        fatigue: 0.0095
+        thinning: 0.6665
         teleop_episodes: 19
       variation:
         reaction_delay:
-        - 2
-        - 4
+        - 1
+        - 5
         dead_band_scale:
-        - 3.097
+        - 2.5895
         - 8.0
         feedback_probability:
-        - 0.3766
+        - 0.2367
         - 1.0
         error_probability:
-        - 0.1315
-        - 0.3631
+        - 0.054
+        - 0.2704
         engagement:
-        - 0.1769
-        - 0.4886
+        - 0.1207
+        - 0.6037
         teleop_episodes:
         - 17
         - 21
@@ -289,44 +290,44 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 0
-        dead_band_scale: 5.3622
-        feedback_probability: 0.9765
-        error_probability: 0.258
-        decision_interval: 2
-        press_steps: 7
-        engagement: 0.7959
-        fatigue: 0.0002
-        thinning: 0.4321
+        reaction_delay: 1
+        dead_band_scale: 1.2018
+        feedback_probability: 0.7737
+        error_probability: 0.1029
+        decision_interval: 3
+        press_steps: 9
+        engagement: 0.4857
+        fatigue: 0.0463
+        thinning: 0.4686
         teleop_episodes: 18
       variation:
         dead_band_scale:
-        - 3.9449
-        - 6.7795
+        - 0.9637
+        - 1.44
         feedback_probability:
-        - 0.7184
-        - 1.0
+        - 0.6204
+        - 0.9271
         error_probability:
-        - 0.1898
-        - 0.3262
+        - 0.0825
+        - 0.1233
         engagement:
-        - 0.5855
-        - 1.0
+        - 0.3895
+        - 0.582
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.4914
-        physical: 0.6764
-        temporal: 0.5514
-        performance: 0.0
-        effort: 0.6764
-        frustration: 0.4249
-      feedback_weight: 0.1797
-      performance_weight: 0.1153
+        mental: 0.6834
+        physical: 0.527
+        temporal: 0.402
+        performance: 0.1944
+        effort: 0.527
+        frustration: 0.6194
+      feedback_weight: 0.2027
+      performance_weight: 0.1257
       duration_weight: 0.0
-      error_weight: 0.2018
-      time_weight: 0.0066
+      error_weight: 0.0
+      time_weight: 0.2034
       participant_sd: 0.109
-      noise_sd: 0.1234
+      noise_sd: 0.1247
