@@ -289,6 +289,7 @@ class ParticipantRun:
                                          info.practice, self.session_id)
         self.running_episode = episode_id
         participant.begin_episode(k, info.practice)
+        step = step or env.step
         obs, _ = env.reset(seed=env_seed)
         last_action = None
         total, t, feedback_steps = 0.0, 0, 0
@@ -311,7 +312,7 @@ class ParticipantRun:
                 store.mark_interrupted(episode_id, "participant ended the condition during the episode")
                 raise _ConditionEnded
             action = agent.act(obs, fb)
-            next_obs, reward, terminated, truncated, _ = (step or env.step)(action)
+            next_obs, reward, terminated, truncated, _ = step(action)
             agent.observe(next_obs)
             store.add_step(episode_id, t, obs, action, fb.h, reward, agent.last.demonstrated, terminated,
                            truncated, time.time())
