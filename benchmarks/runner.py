@@ -59,7 +59,7 @@ from study.store import PRACTICE, Store
 from study.tables import load_tables
 from tips.agents import make_agent
 from tips.dynamics import explore_once
-from tips.lean_step import lean_step
+from tips.lean_step import step_of
 from tips.rollout import Evaluator
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -128,7 +128,7 @@ def bare_participant(protocol, pid: int, stored: dict[str, list[float]], task_na
         info = condition_info(protocol, pid, task, condition, position, protocol.episodes.max_per_condition)
         agent = make_agent(info.method, task, design.agent_seed(a.seed, info.condition))
         env = task.make_env()
-        step = lean_step(env) or env.step  # as the session steps it
+        step = step_of(env)  # as the session steps it
         participant.begin_condition(info)
         if agent.explores and explored is None:  # one exploration per set, as the session makes it
             explored = explore_once(task, design.exploration_seed(a.seed), env)

@@ -42,7 +42,7 @@ from study.store import PRACTICE, EpisodeKey, ParticipantLock, Store, StoreError
 from study.tlx import validate_answers
 from tips.agents import make_agent
 from tips.dynamics import explore_once
-from tips.lean_step import lean_step
+from tips.lean_step import step_of
 from tips.rollout import Evaluator
 from tips.tasks import Task
 from tips.teachers.tlx import ConditionExperience
@@ -155,9 +155,7 @@ class ParticipantRun:
         seed = self.assignment.seed
         agent = make_agent(info.method, self.task, design.agent_seed(seed, cid))
         env = self.task.make_env(render_mode=self.participant.render_mode)
-        # the same values as env.step, without gymnasium's Python around the physics where `lean_step`
-        # knows the environment (never a rendering one: a person's)
-        step = lean_step(env) or env.step
+        step = step_of(env)  # gymnasium's own for a rendering environment (a person's)
         self.participant.begin_condition(info)
         self.progress("condition", participant=self.pid, condition=cid, label=info.label, position=position)
         faults.reached("condition_started")

@@ -1,5 +1,5 @@
-"""An environment's step without gymnasium's Python around the physics, for evaluation rollouts and
-the calibration fit's in-memory teaching runs.
+"""An environment's step without gymnasium's Python around the physics, for simulated participants'
+episodes (the study's and the calibration fit's) and the policy's evaluation rollouts.
 
 The policy's evaluation after every learning episode is most of a Reacher study's environment steps
 (10 rollouts of 500 steps per episode), and in gymnasium's Reacher about half of a step is Python
@@ -52,6 +52,11 @@ def lean_step(env: gym.Env) -> Step | None:
             or not isinstance(chain[-2], PassiveEnvChecker)):
         return None
     return _reacher_step(env, base, chain[-2], orders[0], limits[0], clips[0] if clips else None)
+
+
+def step_of(env: gym.Env, lean: bool = True) -> Step:
+    """The step to drive ``env`` with: `lean_step` where it knows ``env`` (and ``lean``), else ``env.step``."""
+    return (lean_step(env) if lean else None) or env.step
 
 
 def _chain(env: gym.Env) -> list[Any]:

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from tips.agents import get_method, make_agent
-from tips.lean_step import lean_step
+from tips.lean_step import step_of
 from tips.tasks import Task
 from tips.teachers import make_teacher
 
@@ -37,7 +37,7 @@ class EpisodeResult:
 def run_episode(env: gym.Env, agent: Any, teacher: Any, seed: int,
                 step: Callable[[Any], tuple] | None = None) -> EpisodeResult:
     """One episode of ``agent`` with ``teacher`` giving feedback before every step; ``step``: ``env``'s
-    step to use (`tips.lean_step.lean_step` of ``env``; default ``env.step``)."""
+    step to use (`tips.lean_step.step_of` of ``env``; default ``env.step``)."""
     step = step or env.step
     obs, _ = env.reset(seed=seed)
     teacher.reset()
@@ -74,7 +74,7 @@ class Evaluator:
 
     def __post_init__(self) -> None:
         self.envs = [self.task.make_env() for _ in self.seeds]
-        self.steps = [(lean_step(env) if self.lean else None) or env.step for env in self.envs]
+        self.steps = [step_of(env, self.lean) for env in self.envs]
 
     def returns(self, policy: Any) -> np.ndarray:
         """Return of each rollout; ``policy`` maps a batch of observations to a batch of actions."""

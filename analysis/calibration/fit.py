@@ -545,12 +545,11 @@ def _check_task(job: tuple[str, dict[str, Any], dict[str, Any], Settings, int]) 
             params = draw_teacher(prof[sp]["teacher"], prof[sp]["variation"], settings.seed, person)
             teleop = method.startswith("teleop")
             if not teleop:
-                n, stop = teaching_episodes(settings, cap), True
-            elif settings.teleop_episodes is None:  # the profile's drawn count stops the teacher
-                n, stop = cap, True
-            else:
-                n, stop = min(settings.teleop_episodes, cap), False
-            rows += sim.run(method, params, person, n, stop=stop, steps=steps if teleop else None)
+                rows += sim.run(method, params, person, teaching_episodes(settings, cap))
+            else:  # the profile's drawn count stops the teacher, or a fixed count of settings
+                n = settings.teleop_episodes
+                rows += sim.run(method, params, person, cap if n is None else min(n, cap), stop=n is None,
+                                steps=steps)
     sim.close()
     return simulate.frame(rows), agreement.values(pd.concat(steps, ignore_index=True), {name: sim.task})
 

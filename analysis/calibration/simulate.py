@@ -17,7 +17,7 @@ import pandas as pd
 
 from analysis.calibration.targets import EPISODE_COLUMNS
 from tips.agents import get_method, make_agent
-from tips.lean_step import lean_step
+from tips.lean_step import step_of
 from tips.rollout import episode_seeds, run_episode
 from tips.tasks import Task
 from tips.teachers import TeacherParams, make_teacher
@@ -66,7 +66,7 @@ class TaskSimulator:
         self._env = task.make_env()
         # with ``lean``, the episodes step through `tips.lean_step` where it knows the environment: the same
         # values as its own step, without gymnasium's Python around the physics
-        self.step = (lean_step(self._env) if lean else None) or self._env.step
+        self.step = step_of(self._env, lean)
 
     def agent(self, method: str) -> Any:
         """A fresh copy of the method's agent after its exploration phase."""
