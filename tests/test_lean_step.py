@@ -1,4 +1,4 @@
-"""The lean evaluation step against gymnasium's own step: the same values, or not used at all."""
+"""The lean step against gymnasium's own step: the same values, or not used at all."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.envs.box2d.lunar_lander import heuristic
 from gymnasium.error import ResetNeeded
 
 from analysis.calibration.simulate import TaskSimulator
@@ -64,9 +65,53 @@ def test_the_reward_weights_and_the_time_limit_are_the_environment_s() -> None:
     assert _same_steps(make(), make(), [5, 6], space.low, space.high) == 2 * 37
 
 
+def _same_lander_steps(make: object, seeds: list[int]) -> dict[object, int]:
+    """Land, crash and drift gymnasium's LunarLander and a twin stepped lean on the same actions; assert
+    every result equal; return how many episodes ended each way (-100, +100, "truncated")."""
+    real, twin = make(), make()  # type: ignore[operator]
+    step = lean_step(twin)
+    assert step is not None
+    rng = np.random.default_rng(5)
+    ends: dict[object, int] = {}
+    for k, seed in enumerate(seeds):
+        obs, _ = real.reset(seed=seed)
+        np.testing.assert_array_equal(obs, twin.reset(seed=seed)[0])
+        done = False
+        while not done:
+            if k % 3 == 0:  # beyond the limits, both engines: mostly crashes
+                action = rng.uniform(-1.5, 1.5, 2).astype(np.float32)
+            else:  # gymnasium's landing controller, noisy every third episode: lands and comes to rest
+                action = np.asarray(heuristic(real.unwrapped, obs), dtype=np.float32)
+                if k % 3 == 2:
+                    action += rng.normal(0.0, 0.3, 2).astype(np.float32)
+            ours = step(action)
+            theirs = real.step(action)
+            np.testing.assert_array_equal(ours[0], theirs[0])
+            assert ours[1] == theirs[1] and type(ours[1]) is type(theirs[1])
+            assert ours[2:4] == theirs[2:4]
+            obs, done = theirs[0], theirs[2] or theirs[3]
+        end = theirs[1] if theirs[2] else "truncated"
+        ends[end] = ends.get(end, 0) + 1
+        a, b = real.unwrapped.lander, twin.unwrapped.lander
+        assert (tuple(a.position), tuple(a.linearVelocity), a.angle) == (tuple(b.position), tuple(b.linearVelocity),
+                                                                         b.angle)
+    return ends
+
+
+def test_the_lander_step_gives_what_gymnasium_gives_when_it_lands_and_crashes() -> None:
+    ends = _same_lander_steps(get_task("lunarlander").make_env, list(range(12)))
+    assert ends.get(-100, 0) >= 3 and ends.get(100, 0) >= 3  # both ends of an episode were compared
+
+
+def test_the_lander_step_keeps_the_environment_s_time_limit() -> None:
+    ends = _same_lander_steps(lambda: gym.make("LunarLander-v3", continuous=True, max_episode_steps=40), [1, 2, 4])
+    assert ends == {"truncated": 3}
+
+
 def test_a_chain_it_does_not_know_is_left_to_gymnasium() -> None:
     assert lean_step(get_task("cartpole").make_env()) is None
-    assert lean_step(get_task("lunarlander").make_env()) is None
+    assert lean_step(gym.make("LunarLander-v3")) is None  # discrete actions
+    assert lean_step(gym.make("LunarLander-v3", continuous=True, enable_wind=True)) is None
     reacher = get_task("reacher")
     assert lean_step(gym.wrappers.ClipReward(reacher.make_env(), -1.0, 0.0)) is None  # changes the reward
     assert lean_step(gym.make("Reacher-v5", disable_env_checker=True)) is None  # no checker where we expect it
