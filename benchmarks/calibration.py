@@ -17,6 +17,11 @@ restricts the sets, and the tables then say the run was reduced), and prints:
 3. the fit's time, budget and seed (from the profile's ``.fit.json``); the bar: under an hour.
 
     python -m benchmarks.calibration [--data-dir DIR] [--participants 1-8] [--workers 2] [--learner people]
+                                     [--legacy FOLDER --people 6-8]
+
+``--people`` compares with only those imported participants (default: all of ``--legacy``): with a folder
+that also holds participants the profile was not fitted on, ``--people`` naming just them is the held-out
+check of the calibration (the targets' bars and the predictions alike are then out of sample).
 
 ``--learner people`` simulates the learner the people taught (the 2020 code's settings as far as they are
 task settings, `study.importers.tips2020.OLD_CODE_TASKS`) instead of the protocol's (the platform's
@@ -48,6 +53,13 @@ def _chosen(study: dict[str, Any]) -> str:
     if study.get("selected") is None:
         return "-"
     return f"{study['selected']} ({study['trial_loss']:.3f})"
+
+
+def people_label(ids: list[int]) -> str:
+    """The people compared, as the 2020 folders name them: P1-P5, or P6, P8."""
+    if ids == list(range(ids[0], ids[-1] + 1)) and len(ids) > 1:
+        return f"P{ids[0]}-P{ids[-1]}"
+    return ", ".join(f"P{i}" for i in ids)
 
 
 def measure_order(measure: str) -> tuple[int, str, int]:
@@ -109,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fit-json", type=Path, default=ROOT / "protocols" / "calibrated-2020.fit.json")
     parser.add_argument("--profile", type=Path, default=ROOT / "protocols" / "calibrated-2020.yaml",
                         help="the simulated-participant profile to check ('keep': the protocol's own)")
-    parser.add_argument("--participants", default="all")
+    parser.add_argument("--participants", default="all", help="the simulated sets: 'all' or ids like 1-8,12")
+    parser.add_argument("--people", default="all",
+                        help="the imported participants to compare with: 'all' or ids like 6-8 (held out)")
     parser.add_argument("--learner", choices=("protocol", "people"), default="protocol",
                         help="the learner the simulated participants teach: the protocol's, or the one the "
                              "people taught (the 2020 code's settings)")
@@ -131,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         args.protocol = with_profile(args.protocol, profile, made, learner)
     protocol = load_protocol(args.protocol)
     ids = protocol.participant_ids() if args.participants == "all" else parse_id_ranges(args.participants)
+    persons = None if args.people == "all" else set(parse_id_ranges(args.people))
     reduced = args.participants != "all"
     simulate_seconds = None
     if not (args.data_dir / "study.db").exists():
@@ -142,15 +157,19 @@ def main(argv: list[str] | None = None) -> int:
         simulated = load_study(args.data_dir, include_steps=True)
         done = simulated.attempts.loc[simulated.attempts["status"] == "completed"]
         chosen = {int(p) for p in done["participant"] if int(p) in set(ids)}
-        fits = fit_targets(people, simulated, chosen)
-        people_values = set_values(people)
-        held = held_out(people, simulated, chosen)
+        fits = fit_targets(people, simulated, chosen, persons)
+        people_values = set_values(people, persons)
+        held = held_out(people, simulated, chosen, persons)
+        compared = sorted({int(p) for p in people_values["participant"]})
+    if not compared:
+        print(f"{args.legacy}: none of the participants {args.people} has a set there", file=sys.stderr)
+        return 2
         reduced = reduced or len(chosen) < len(protocol.participant_ids())
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
     taught = "the people's learner (2020 code)" if args.learner == "people" else "the protocol's learner"
-    print(f"## Fit targets: people (P1-P5) vs simulated ({scope}, calibrated profile, {taught})\n")
+    print(f"## Fit targets: people ({people_label(compared)}) vs simulated ({scope}, calibrated profile, {taught})\n")
     exact = ceiling.for_comparison(fits, people_values)
     p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     rows = [(r.task, r.target, cell(r.mean_people, r.sd_people, int(r.n_people)),
@@ -173,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n## Held-out predictions (never fitted), as they come\n")
     print("Final: normalised policy evaluation after the last episode, mean ± sd (n) [t interval of the mean, 95 %].")
     wide = held.pivot_table(index=["task", "measure"], columns="who", values=["mean", "sd", "n", "low", "high",
-                                                                                "carried"], aggfunc="first")
+                                                                                "carried"], aggfunc="first",
+                              dropna=False)  # keep a column that is all NaN (one person: no sd)
     hrows = []
     wide = wide.loc[sorted(wide.index, key=lambda k: (k[0], measure_order(k[1])))]
     for (task, measure), r in wide.iterrows():
@@ -224,6 +244,7 @@ def main(argv: list[str] | None = None) -> int:
                                    f"({fit_record['seconds']:.0f} s)", fit_record["seconds"] < HOUR))
     common.write_json(args.out, {
         "protocol": str(args.protocol.name), "learner": args.learner, "participants": args.participants,
+        "people": compared,
         "reduced": reduced,
         "simulate_seconds": simulate_seconds, "fit_targets": json.loads(fits.to_json(orient="records")),
         "held_out": json.loads(held.to_json(orient="records")), "fit": fit_record,

@@ -462,3 +462,36 @@ def test_the_acceptance_can_simulate_the_learner_the_people_taught(tmp_path: Pat
     task = protocol.make_task(first, "cartpole")
     assert (task.update_fdm_every_episode, task.policy_lr, task.dcoach_label_state) == (False, 0.001, "previous")
     assert load_protocol(with_profile(DEMO, None, tmp_path / "own")).tasks == load_protocol(DEMO).tasks
+
+
+def test_comparing_with_some_people_is_comparing_with_a_store_of_only_them(mini_people: Path, tmp_path: Path) -> None:
+    from analysis.calibration.compare import fit_targets, held_out
+    from analysis.load import load_study
+
+    only = tmp_path / "only-P2"
+    shutil.copytree(MINI, only, ignore=shutil.ignore_patterns("P1"))
+    import_tips2020(only, tmp_path / "people-P2")
+    everyone, them = load_study(mini_people, include_steps=True), load_study(tmp_path / "people-P2", include_steps=True)
+    assert set(everyone.attempts["participant"]) == {1, 2}
+    picked = fit_targets(everyone, everyone, None, {2})
+    pd.testing.assert_frame_equal(picked, fit_targets(them, everyone))
+    assert not picked.equals(fit_targets(everyone, everyone))  # P1 changes the people's side
+    sort = ["task", "measure", "who"]
+    pd.testing.assert_frame_equal(held_out(everyone, everyone, None, {2}).sort_values(sort).reset_index(drop=True),
+                                  held_out(them, everyone).sort_values(sort).reset_index(drop=True))
+
+
+def test_the_acceptance_names_the_people_it_compares_with_and_refuses_people_it_does_not_have(
+        mini_people: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from benchmarks.calibration import main as acceptance
+    from benchmarks.calibration import people_label
+
+    assert (people_label([1, 2, 3, 4, 5]), people_label([6]), people_label([6, 8])) == ("P1-P5", "P6", "P6, P8")
+    common = ["--legacy", str(MINI), "--data-dir", str(mini_people), "--profile", "keep", "--protocol", str(DEMO),
+              "--fit-json", str(tmp_path / "none.json")]
+    assert acceptance([*common, "--people", "9", "--out", str(tmp_path / "a.json")]) == 2
+    assert "none of the participants 9" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
+    acceptance([*common, "--people", "2", "--out", str(tmp_path / "b.json")])
+    assert "## Fit targets: people (P2) vs simulated" in capsys.readouterr().out
+    record = json.loads((tmp_path / "b.json").read_text())
+    assert record["people"] == [2] and {r["n_people"] for r in record["fit_targets"]} == {1}

@@ -36,11 +36,12 @@ def set_values(data: Any, participants: set[int] | None = None) -> pd.DataFrame:
     return pd.concat([targets.per_set(e, tlx), agreement.values(steps, tasks)], ignore_index=True)
 
 
-def fit_targets(people: Any, simulated: Any, participants: set[int] | None = None) -> pd.DataFrame:
+def fit_targets(people: Any, simulated: Any, participants: set[int] | None = None,
+                persons: set[int] | None = None) -> pd.DataFrame:
     """`targets.comparison_table` of two `StudyData` (people's store, simulated store), over the tasks
-    both have (and only the simulated ``participants``, when given); the agreement targets where both were
-    loaded with their steps."""
-    p_vals, s_vals = set_values(people), set_values(simulated, participants)
+    both have (and only the simulated ``participants``, and only the people ``persons``, when given); the
+    agreement targets where both were loaded with their steps."""
+    p_vals, s_vals = set_values(people, persons), set_values(simulated, participants)
     p_sum = targets.summarise(p_vals[p_vals["task"].isin(set(s_vals["task"]))])
     if getattr(simulated, "steps", None) is None:
         p_sum = p_sum[p_sum["target"].map(targets.kind_of) != "teleop_agreement"]
@@ -63,15 +64,20 @@ def _describe(values: np.ndarray) -> dict[str, Any]:
             "low": float(low), "high": float(high)}
 
 
-def held_out(people: Any, simulated: Any, participants: set[int] | None = None) -> pd.DataFrame:
-    """One row per (task, measure, who) with mean, sd, n, low, high (and ``carried`` for curves)."""
+def held_out(people: Any, simulated: Any, participants: set[int] | None = None,
+             persons: set[int] | None = None) -> pd.DataFrame:
+    """One row per (task, measure, who) with mean, sd, n, low, high (and ``carried`` for curves); only the
+    simulated ``participants`` and the people ``persons``, when given."""
     rows = []
-    shared = set(episode_metrics(people)["task"]) & set(episode_metrics(simulated)["task"])
+    chosen = {"people": persons, "simulated": participants}
+    metrics = {"people": episode_metrics(people), "simulated": episode_metrics(simulated)}
+    for who, ids in chosen.items():
+        if ids is not None:
+            metrics[who] = metrics[who][metrics[who]["participant"].isin(ids)]
+    shared = set(metrics["people"]["task"]) & set(metrics["simulated"]["task"])
     for who, data in (("people", people), ("simulated", simulated)):
-        e = episode_metrics(data)
+        e = metrics[who]
         e = e[e["task"].isin(shared)]
-        if who == "simulated" and participants is not None:
-            e = e[e["participant"].isin(participants)]
         finals = _finals(e)
         for task in sorted(set(e["task"])):
             f = finals[finals["task"] == task]
@@ -98,17 +104,20 @@ def held_out(people: Any, simulated: Any, participants: set[int] | None = None) 
                         vals.append(float(at["eval_normalised"].iloc[-1]))
                     rows.append({"task": task, "measure": f"{method} curve @{k}", "who": who,
                                  **_describe(np.array(vals)), "carried": carried})
-        bc = _bc(data)
+        bc = _bc(data, chosen[who])
         for task, values in ((t, v) for t, v in bc.items() if t in shared):
             rows.append({"task": task, "measure": "BC", "who": who, **_describe(values), "carried": 0})
     return pd.DataFrame(rows)
 
 
-def _bc(data: Any) -> dict[str, np.ndarray]:
-    """The imported BC results of people (the 2020 runs), per task; simulated stores have none."""
+def _bc(data: Any, participants: set[int] | None = None) -> dict[str, np.ndarray]:
+    """The imported BC results of people (the 2020 runs), per task (only ``participants``, when given);
+    simulated stores have none."""
     from analysis.paper_vs_data import _imported_bc
 
     bc = _imported_bc(data)
+    if len(bc) and participants is not None:
+        bc = bc[bc["participant"].isin(participants)]
     return {t: g["bc_2020"].to_numpy() for t, g in bc.groupby("task")} if len(bc) else {}
 
 
