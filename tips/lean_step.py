@@ -100,7 +100,7 @@ def _reacher_step(env: gym.Env, sim: ReacherEnv, checker: PassiveEnvChecker, ord
         qpos = data.qpos.flatten()
         vec = data.xpos[fingertip] - data.xpos[target]  # gymnasium computes it twice, the same each time
         obs = np.concatenate([np.cos(qpos[:2]), np.sin(qpos[:2]), qpos[2:], data.qvel.flatten()[:2], vec[:2]])
-        reward_dist = -np.linalg.norm(vec) * dist_weight
+        reward_dist = -np.sqrt(vec.dot(vec)) * dist_weight  # np.linalg.norm of a 1-d float array, its own two calls
         reward_ctrl = -np.square(action).sum() * control_weight
         # TimeLimit.step
         limit._elapsed_steps += 1
