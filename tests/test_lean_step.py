@@ -156,29 +156,30 @@ def test_the_fit_s_teaching_runs_step_lean_with_the_same_episodes() -> None:
     assert any(r["feedback_rate"] > 0 for run in runs[True] for r in run)  # the teachers taught
 
 
-REACHER_ONLY = """\
-name: reacher-lean
+ONE_TASK = """\
+name: {task}-lean
 seed: 3
 conditions:
-  - {id: teleop_action, method: teleop_action, space: action, label: Drive}
-  - {id: tips, method: tips, space: state, label: Teach}
+  - {{id: teleop_action, method: teleop_action, space: action, label: Drive}}
+  - {{id: tips, method: tips, space: state, label: Teach}}
 tasks:
-  - task: reacher
+  - task: {task}
     participants: "1"
-    overrides: {n_explore: 200, fdm_epochs: 2, max_steps: 40}
-episodes: {max_per_condition: 2, evaluation_rollouts: 1, practice: 0}
+    overrides: {{n_explore: 200, fdm_epochs: 2, max_steps: 40}}
+episodes: {{max_per_condition: 2, evaluation_rollouts: 1, practice: 0}}
 """
 
 
-def test_a_session_stores_what_gymnasium_s_own_steps_give(tmp_path: Path) -> None:
-    protocol = tmp_path / "reacher.yaml"
-    protocol.write_text(REACHER_ONLY)
+@pytest.mark.parametrize("task_name", ["reacher", "lunarlander"])
+def test_a_session_stores_what_gymnasium_s_own_steps_give(tmp_path: Path, task_name: str) -> None:
+    protocol = tmp_path / f"{task_name}.yaml"
+    protocol.write_text(ONE_TASK.format(task=task_name))
     env_vars = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1")
     subprocess.run([sys.executable, "-m", "study_cli", "run", "--participant", "1", "--simulated", "--protocol",
                     str(protocol), "--data-dir", str(tmp_path / "data")], env=env_vars, check=True,
                    capture_output=True, timeout=600)
     tables = load_tables(tmp_path / "data")
-    task = load_protocol(protocol).make_task(1, "reacher")
+    task = load_protocol(protocol).make_task(1, task_name)
     env = task.make_env()
     assert lean_step(env) is not None  # the session's steps were lean ones
     obs_cols = [f"obs_{j}" for j in range(task.obs_dim)]
@@ -189,10 +190,12 @@ def test_a_session_stores_what_gymnasium_s_own_steps_give(tmp_path: Path) -> Non
         steps = tables["steps"][(tables["steps"]["condition"] == e.condition)
                                 & (tables["steps"]["episode"] == e.episode)].sort_values("t")
         obs, _ = env.reset(seed=int(e.seed))
+        ended = []
         for s in steps.itertuples(index=False):
             row = s._asdict()
             assert np.array_equal(np.array([row[c] for c in obs_cols], dtype=np.float32), obs.astype(np.float32))
-            obs, reward, *_ = env.step(np.array([row[c] for c in act_cols], dtype=np.float32))
+            obs, reward, terminated, truncated, _ = env.step(np.array([row[c] for c in act_cols], dtype=np.float32))
             assert row["reward"] == reward
-        assert len(steps) == e.length == task.max_steps
+            ended.append(terminated or truncated)
+        assert len(steps) == e.length and ended == [False] * (e.length - 1) + [True]  # and ended where it did
     env.close()
