@@ -18,7 +18,7 @@ calibration:
     workers: 2
     select: 3
     select_people: 6
-  seconds: 3886.5
+  seconds: 3086.8
   storage: calibrated-2020.optuna.db
   loss:
     cartpole/perception/state: 0.6862
