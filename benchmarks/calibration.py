@@ -161,10 +161,10 @@ def main(argv: list[str] | None = None) -> int:
         people_values = set_values(people, persons)
         held = held_out(people, simulated, chosen, persons)
         compared = sorted({int(p) for p in people_values["participant"]})
+        reduced = reduced or len(chosen) < len(protocol.participant_ids())
     if not compared:
         print(f"{args.legacy}: none of the participants {args.people} has a set there", file=sys.stderr)
         return 2
-        reduced = reduced or len(chosen) < len(protocol.participant_ids())
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)

@@ -492,6 +492,9 @@ def test_the_acceptance_names_the_people_it_compares_with_and_refuses_people_it_
     assert acceptance([*common, "--people", "9", "--out", str(tmp_path / "a.json")]) == 2
     assert "none of the participants 9" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
     acceptance([*common, "--people", "2", "--out", str(tmp_path / "b.json")])
-    assert "## Fit targets: people (P2) vs simulated" in capsys.readouterr().out
+    header = capsys.readouterr().out.splitlines()[0]
+    assert header.startswith("## Fit targets: people (P2) vs simulated")
+    assert "REDUCED RUN" in header  # the "simulated" store (the mini one) has fewer sets than the protocol
     record = json.loads((tmp_path / "b.json").read_text())
     assert record["people"] == [2] and {r["n_people"] for r in record["fit_targets"]} == {1}
+    assert record["reduced"] is True
