@@ -281,13 +281,12 @@ class ParticipantRun:
     # ---- episodes and steps
 
     def run_episode(self, env: gym.Env, agent: Any, info: ConditionInfo, k: int, env_seed: int,
-                    evaluator: Evaluator | None, step: Callable[[Any], tuple] | None = None) -> Any:
+                    evaluator: Evaluator | None, step: Callable[[Any], tuple]) -> Any:
         store, participant, task = self.store, self.participant, self.task
         episode_id = store.begin_episode(EpisodeKey(self.pid, self.tname, self.attempt, info.condition, k), env_seed,
                                          info.practice, self.session_id)
         self.running_episode = episode_id
         participant.begin_episode(k, info.practice)
-        step = step or env.step
         obs, _ = env.reset(seed=env_seed)
         last_action = None
         total, t, feedback_steps = 0.0, 0, 0

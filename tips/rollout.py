@@ -123,11 +123,12 @@ def teach(task: Task, method: str, seed: int, max_episodes: int, eval_seeds: tup
     agent = make_agent(method, task, seed)
     teacher = make_teacher(get_method(method).teacher, task, teacher_params, seed)
     env = task.make_env()
+    step = step_of(env)
     agent.prepare(env)
     evaluator = Evaluator(task, eval_seeds) if agent.learns else None
     history = []
     for k, env_seed in enumerate(episode_seeds(seed, max_episodes)):
-        result = run_episode(env, agent, teacher, env_seed)
+        result = run_episode(env, agent, teacher, env_seed, step)
         score = float(evaluator.returns(agent.policy).mean()) if evaluator else None
         history.append(TeachingEpisode(k + 1, result.episode_return, result.length,
                                        result.feedback_rate, score))
