@@ -196,6 +196,35 @@ def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_
     assert (again.selected, again.loss, again.profile) == (result.selected, result.loss, result.profile)
 
 
+
+def _per_set(rows: dict[str, list[float]]) -> pd.DataFrame:
+    return pd.DataFrame([{"task": "cartpole", "target": t, "participant": i + 1, "value": v}
+                         for t, values in rows.items() for i, v in enumerate(values)])
+
+
+def test_a_study_is_made_of_its_own_targets_and_a_chosen_profile_can_be_judged_on_other_people(
+        tmp_path: Path) -> None:
+    values = _per_set({"teleop_return/teleop_action": [0.3, 0.5, 0.4], "teleop_return/teleop_state": [0.6, 0.7, 0.5],
+                       "episodes/dcoach": [4.0, 8.0, 12.0], "feedback_run/dcoach": [0.3, 0.2, 0.4],
+                       "feedback_run/tips": [0.5, 0.4, 0.3]})
+    counts = {"teleop_episodes": 2, "range": [2, 2]}
+    settings = fit.Settings(budget=2, seed=1, people=2, perception_teleop_episodes=1, select=0)
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    job = fit.perception_job(url, "cartpole", "action", values, {}, counts, settings, 50)
+    assert (job.name, set(job.people)) == ("cartpole/perception/action", {"teleop_return/teleop_action"})
+    assert job.people["teleop_return/teleop_action"] == pytest.approx((0.4, 0.1))
+    teaching = fit.teaching_job(url, "cartpole", "dcoach", values, {}, counts, {}, {"reaction_delay": 3}, settings, 50)
+    assert set(teaching.people) == {"teleop_return/teleop_action", "episodes/dcoach", "feedback_run/dcoach"}
+    assert teaching.also == (space.stop_rule_start([4.0, 8.0, 12.0], 50),) and teaching.start == {"reaction_delay": 3}
+    fixed = space.stop_rule_fixed([50.0, 50.0], 50)
+    assert fit.teaching_job(url, "cartpole", "dcoach", values, {}, counts, fixed, {}, settings, 50).also == ()
+
+    result = fit.run_study(job)
+    on_its_people, parts = fit.judge(job, result.profile, fit.fit_people(job))
+    assert (on_its_people, parts) == (pytest.approx(result.trial_loss), pytest.approx(result.values))  # the fit's loss
+    on_others, _ = fit.judge(job, result.profile, range(1000, 1002))
+    assert on_others != pytest.approx(on_its_people)
+
 def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_the_perception_fit(
         tmp_path: Path) -> None:
     import optuna
@@ -318,6 +347,24 @@ def mini_people(tmp_path_factory: pytest.TempPathFactory) -> Path:
     people = tmp_path_factory.mktemp("mini") / "people"
     import_tips2020(MINI, people)
     return people
+
+
+def test_the_fit_noise_benchmark_judges_each_seed_and_size_on_fresh_people(mini_people: Path, tmp_path: Path,
+                                                                          capsys) -> None:
+    from benchmarks import fit_noise
+
+    out = tmp_path / "noise.json"
+    assert fit_noise.main(["--sizes", "2x1,2x2", "--seeds", "0,1", "--judge", "2", "--data-dir", str(mini_people),
+                           "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert [(r["seed"], r["trials"], r["people"]) for r in report["runs"]] == [
+        (0, 2, 1), (0, 2, 2), (1, 2, 1), (1, 2, 2)]
+    assert all(math.isfinite(r["judged_loss"]) and r["judged_loss"] != r["trial_loss"] for r in report["runs"])
+    assert [s["runs"] for s in report["sizes"]] == [2, 2]
+    assert fit_noise.main(["--sizes", "48", "--data-dir", str(mini_people)]) == 2
+    assert "TRIALSxPEOPLE" in capsys.readouterr().err
+    assert fit_noise.main(["--study", "cartpole/teaching/bc", "--data-dir", str(mini_people)]) == 2
+    assert "TASK/teaching/(tips|dcoach)" in capsys.readouterr().err
 
 
 def test_the_calibration_section_puts_each_target_beside_the_people_and_draws_each_task(mini_people: Path,

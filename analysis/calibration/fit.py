@@ -330,6 +330,47 @@ def _people_targets(values: pd.DataFrame, task: str, wanted: Callable[[str], boo
     return {r.target: (float(r.mean), float(r.sd)) for r in summary.itertuples() if wanted(r.target)}
 
 
+def perception_job(storage: str, task: str, space_name: str, values: pd.DataFrame, overrides: dict[str, Any],
+                   counts: dict[str, Any], settings: Settings, cap: int) -> Job:
+    """The perception study of ``task`` in a feedback space, on the people's teleoperation targets of that
+    space in ``values`` (`targets.per_set` rows, agreement included); ``counts``: `teleop_counts`."""
+    condition = SPACE_OF_TELEOP[space_name]
+    return Job(storage, f"{task}/perception/{space_name}", "perception", task, overrides, space_name,
+               _people_targets(values, task, lambda x: x in _teleop_targets(condition)), settings, cap,
+               teleop=counts)
+
+
+def teaching_job(storage: str, task: str, method: str, values: pd.DataFrame, overrides: dict[str, Any],
+                 counts: dict[str, Any], fixed: dict[str, Any], start: dict[str, Any], settings: Settings,
+                 cap: int) -> Job:
+    """The teaching study of ``task`` and ``method``: the method's space's teleoperation targets and the
+    method's episodes and feedback rates; ``fixed``: `space.stop_rule_fixed`; ``start``: the perception
+    study's chosen values. Without a fixed stop rule, a second start takes it from the people's counts."""
+    condition = SPACE_OF_TELEOP[METHOD_SPACE[method]]
+
+    def wanted(target: str) -> bool:
+        return target in _teleop_targets(condition) or (
+            target.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and target.endswith(f"/{method}"))
+
+    also = () if fixed else tuple(a for a in [space.stop_rule_start(_episode_counts(values, task, method), cap)] if a)
+    return Job(storage, f"{task}/teaching/{method}", "teaching", task, overrides, method,
+               _people_targets(values, task, wanted), settings, cap, start=start, also=also, fixed=fixed,
+               teleop=counts)
+
+
+def judge(job: Job, profile: dict[str, Any], people: range) -> tuple[float, dict[str, float]]:
+    """The loss of ``profile`` on ``job``'s targets and its parts, simulated with ``people`` (ids other than
+    the fit's and the selection's give a judgement free of the search's luck)."""
+    import torch
+
+    torch.set_num_threads(1)
+    sim = simulate.TaskSimulator(get_task(job.task, **job.overrides), job.settings.seed)
+    try:
+        return _loss(job.people, _simulate(job, sim, profile, people))
+    finally:
+        sim.close()
+
+
 def _episode_counts(values: pd.DataFrame, task: str, method: str) -> list[float]:
     """The people's episodes taught with ``method`` on ``task``, one per set (`targets.per_set` values)."""
     return values[(values["task"] == task) & (values["target"] == f"episodes/{method}")]["value"].tolist()
@@ -469,19 +510,12 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     whole = targets.per_set(episodes)  # whether people taught to the cap is read off their whole runs
     fixed = {(t, m): space.stop_rule_fixed(_episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
     counts = {(t, sp): teleop_counts(episodes, t, SPACE_OF_TELEOP[sp], cap) for t in tasks for sp in SPACE_OF_TELEOP}
-    jobs = [Job(url, f"{t}/perception/{sp}", "perception", t, overrides[t], sp,
-                _people_targets(cut, t, lambda x, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c)), settings, cap,
-                teleop=counts[(t, sp)])
+    jobs = [perception_job(url, t, sp, cut, overrides[t], counts[(t, sp)], settings, cap)
             for t in tasks for sp in ("state", "action")]
     say(f"perception: {len(jobs)} studies of {settings.budget} trials")
     perception = {(j.task, j.unit): r for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
-    jobs = [Job(url, f"{t}/teaching/{m}", "teaching", t, overrides[t], m,
-                _people_targets(cut, t, lambda x, m=m, c=SPACE_OF_TELEOP[sp]: x in _teleop_targets(c) or (
-                    x.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and x.endswith(f"/{m}"))),
-                settings, cap, start=perception[(t, sp)].params,
-                also=() if fixed[(t, m)] else tuple(
-                    a for a in [space.stop_rule_start(_episode_counts(cut, t, m), cap)] if a),
-                fixed=fixed[(t, m)], teleop=counts[(t, sp)])
+    jobs = [teaching_job(url, t, m, cut, overrides[t], counts[(t, sp)], fixed[(t, m)], perception[(t, sp)].params,
+                         settings, cap)
             for t in tasks for m, sp in METHOD_SPACE.items()]
     say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r

@@ -1,0 +1,147 @@
+"""How much a calibration study's result owes to the search's luck: one study at several sizes, judged afresh.
+
+A study of the fit (`analysis.calibration.fit`) picks its best trial on a few simulated people and
+checks its best few on a few others. Both are noisy, so the chosen profile is judged here once more,
+on ``--judge`` simulated people no trial or check used (ids from 1000); the judged loss (sum over the
+study's targets of ``z_mean**2 + z_sd**2``, as in the fit; lower is better) is what the study's size
+buys. Each size is ``TRIALSxPEOPLE`` (Optuna trials x simulated people per trial); the selection's people
+are the fit's (``select_people``), or as many as the trial's where it has more. Sizes cost in proportion
+to trials x people; each runs with every seed of ``--seeds``, so that a size's spread over seeds shows
+how much of one fit's result is luck. A teaching study starts from the stage's default start (not a
+perception study's result), so its losses are comparable between sizes, not with a whole fit's.
+
+    python -m benchmarks.fit_noise --study cartpole/perception/action --sizes 48x4,48x16 --seeds 0,1,2,3
+
+Prints a table per run and per size, writes JSON next to this file (or ``--out``). No bar: a
+measurement for choosing the fit's defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from benchmarks import common
+
+ROOT = Path(__file__).resolve().parents[1]
+JUDGE_FIRST = 1000  # judged people's ids: far above any fit's or selection's
+
+
+def parse_sizes(text: str) -> list[tuple[int, int]]:
+    """``48x4,48x16`` as [(48, 4), (48, 16)]; ValueError naming what is wrong."""
+    sizes = []
+    for part in text.split(","):
+        trials, sep, people = part.strip().partition("x")
+        if not sep or not trials.isdigit() or not people.isdigit() or int(trials) < 1 or int(people) < 1:
+            raise ValueError(f"--sizes: {part!r} is not TRIALSxPEOPLE with both at least 1 (e.g. 48x4)")
+        sizes.append((int(trials), int(people)))
+    return sizes
+
+
+def make_job(study: str, data_dir: Path, storage: str, settings: Any) -> Any:
+    """The fit's job for ``study`` (``task/perception/<space>`` or ``task/teaching/<method>``) on the
+    people of the imported store ``data_dir``."""
+    from analysis.calibration import agreement, fit, space, targets
+    from analysis.calibration.run import people_frames
+    from tips.tasks import get_task
+
+    task, stage, unit = (study.split("/") + ["", "", ""])[:3]
+    units = fit.SPACE_OF_TELEOP if stage == "perception" else fit.METHOD_SPACE
+    if stage not in ("perception", "teaching") or unit not in units:
+        raise ValueError(f"--study {study!r}: expected TASK/perception/(state|action) or "
+                         "TASK/teaching/(tips|dcoach)")
+    data, episodes, _tlx, _ = people_frames(data_dir, [task])
+    overrides = {g.task: dict(g.overrides) for g in data.protocol.tasks if g.task == task}.get(task, {})
+    steps = data.steps[data.steps["task"] == task] if data.steps is not None else None
+    values = pd.concat([targets.per_set(episodes), agreement.values(steps, {task: get_task(task, **overrides)})],
+                       ignore_index=True)
+    cap = data.protocol.episodes.max_per_condition
+    sp = unit if stage == "perception" else fit.METHOD_SPACE[unit]
+    counts = fit.teleop_counts(episodes, task, fit.SPACE_OF_TELEOP[sp], cap)
+    if stage == "perception":
+        return fit.perception_job(storage, task, unit, values, overrides, counts, settings, cap)
+    taught = values[(values["task"] == task) & (values["target"] == f"episodes/{unit}")]["value"].tolist()
+    fixed = space.stop_rule_fixed(taught, cap)
+    return fit.teaching_job(storage, task, unit, values, overrides, counts, fixed, {}, settings, cap)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--study", default="cartpole/perception/action")
+    parser.add_argument("--sizes", default="48x4,48x16")
+    parser.add_argument("--seeds", default="0,1,2,3")
+    parser.add_argument("--judge", type=int, default=24, help="fresh simulated people each chosen profile is judged on")
+    parser.add_argument("--data-dir", type=Path, default=None,
+                        help="an imported store (default: the 2020 data imported into a temporary folder)")
+    parser.add_argument("--legacy", type=Path, default=common.legacy_2020())
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fit_noise.json")
+    args = parser.parse_args(argv)
+    try:
+        sizes = parse_sizes(args.sizes)
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    common.single_thread()
+
+    from analysis.calibration import fit
+    from study.importers.tips2020 import import_tips2020
+
+    runs: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        data_dir = args.data_dir
+        if data_dir is None:
+            data_dir = Path(tmp) / "people"
+            import_tips2020(args.legacy, data_dir)
+        try:
+            make_job(args.study, data_dir, "sqlite://", fit.Settings())
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        for seed in seeds:
+            for trials, people in sizes:
+                base = fit.Settings(budget=trials, seed=seed)
+                per_trial = {"people": people} if "/perception/" in args.study else {"people_teaching": people}
+                settings = replace(base, select_people=max(base.select_people, people), **per_trial)
+                storage = f"sqlite:///{tmp}/{seed}-{trials}x{people}.optuna.db"
+                job = make_job(args.study, data_dir, storage, settings)
+                started = time.perf_counter()
+                result = fit.run_study(job)
+                seconds = time.perf_counter() - started
+                judged, parts = fit.judge(job, result.profile, range(JUDGE_FIRST, JUDGE_FIRST + args.judge))
+                runs.append({"seed": seed, "trials": trials, "people": people, "seconds": round(seconds, 1),
+                             "trial_loss": result.trial_loss, "selection_loss": result.loss, "judged_loss": judged,
+                             "judged_parts": parts, "chosen_trial": result.selected, "params": result.params})
+                print(f"seed {seed} {trials}x{people}: judged {judged:.3f} ({seconds:.0f} s)", flush=True)
+
+    print(f"\n## {args.study}: chosen profiles judged on {args.judge} fresh simulated people\n")
+    print(common.table(["seed", "trials x people", "seconds", "trial loss", "selection loss", "judged loss"],
+                       [(r["seed"], f"{r['trials']}x{r['people']}", r["seconds"], f"{r['trial_loss']:.3f}",
+                         f"{r['selection_loss']:.3f}", f"{r['judged_loss']:.3f}") for r in runs]))
+    summary = []
+    for trials, people in sizes:
+        judged = [r["judged_loss"] for r in runs if (r["trials"], r["people"]) == (trials, people)]
+        seconds = [r["seconds"] for r in runs if (r["trials"], r["people"]) == (trials, people)]
+        summary.append({"trials": trials, "people": people, "runs": len(judged),
+                        "median_judged_loss": statistics.median(judged), "worst_judged_loss": max(judged),
+                        "mean_seconds": statistics.fmean(seconds)})
+    print(f"\n## Per size ({len(seeds)} seeds)\n")
+    print(common.table(["trials x people", "runs", "median judged loss", "worst judged loss", "mean seconds"],
+                       [(f"{s['trials']}x{s['people']}", s["runs"], f"{s['median_judged_loss']:.3f}",
+                         f"{s['worst_judged_loss']:.3f}", f"{s['mean_seconds']:.0f}") for s in summary]))
+    common.write_json(args.out, {"study": args.study, "judge": args.judge,
+                                 "seeds": seeds, "runs": runs, "sizes": summary,
+                                 "time": time.strftime("%Y-%m-%d %H:%M")})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
