@@ -160,6 +160,29 @@ def test_the_same_files_again_change_nothing(imported: Path, tmp_path: Path) -> 
     assert dump(copy) == before
 
 
+def test_a_participant_folder_linked_in_from_elsewhere_is_imported_like_a_copy(imported: Path, tmp_path: Path) -> None:
+    elsewhere = tmp_path / "elsewhere"
+    shutil.copytree(MINI / "P2", elsewhere / "P2")
+    tree = tmp_path / "trials"
+    shutil.copytree(MINI, tree, ignore=lambda folder, names: ["P2"] if Path(folder) == MINI else [])
+    (tree / "P2").symlink_to(elsewhere / "P2", target_is_directory=True)
+    (elsewhere / "P2" / "again").symlink_to(tree, target_is_directory=True)  # a loop: walked once
+    linked = tmp_path / "linked"
+    import_tips2020(tree, linked)
+    # the same files under the same names and contents: the copy's store takes them as already imported
+    assert {k: len(v) for k, v in dump(linked).items()} == {k: len(v) for k, v in dump(imported).items()}
+    copy = tmp_path / "copy"
+    shutil.copytree(imported, copy)
+    assert "already imported unchanged" in study("import", "tips2020", str(tree), "--data-dir", str(copy)).stdout
+
+    (tree / "P1" / "DCOACH" / "cartpole" / "1204181800_0.csv").symlink_to(tmp_path / "gone.csv")
+    fresh = tmp_path / "fresh"
+    result = study("import", "tips2020", str(tree), "--data-dir", str(fresh), check=False)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "P1/DCOACH/cartpole/1204181800_0.csv: a link to" in result.stderr and "does not exist" in result.stderr
+    assert not (fresh / "study.db").exists()
+
+
 def test_a_changed_file_is_refused_unless_reimported_as_new_attempts(imported: Path, tmp_path: Path) -> None:
     source, copy = tmp_path / "trials", tmp_path / "data"
     shutil.copytree(MINI, source)

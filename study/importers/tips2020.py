@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 import sqlite3
 import subprocess
@@ -221,10 +222,31 @@ def manifest(root: Path) -> list[SourceFile]:
     if not root.is_dir():
         raise LayoutError(f"{root}: not a folder; expected a Human_Trials-style folder (P1/, P2/, ..., {SHEET})")
     files = []
-    for path in sorted(p for p in root.rglob("*") if p.is_file()):
+    for path in sorted(_files_under(root), key=lambda p: p.relative_to(root).parts):  # as paths sort
         rel = path.relative_to(root).as_posix()
         files.append(SourceFile(rel, path, logs.sha256_of(path), path.stat().st_size))
     return files
+
+
+def _files_under(root: Path) -> list[Path]:
+    """Every file under ``root``, through linked folders too (a participant's folder linked in from elsewhere
+    is theirs like any other; a folder reached twice is walked once); LayoutError for a link to nothing."""
+    found, walked = [], set()
+    for folder, subfolders, names in os.walk(root, followlinks=True):
+        real = os.path.realpath(folder)
+        if real in walked:
+            subfolders[:] = []
+            continue
+        walked.add(real)
+        subfolders.sort()
+        for name in names:
+            path = Path(folder) / name
+            if path.is_file():
+                found.append(path)
+            elif path.is_symlink() and not path.exists():
+                raise LayoutError(f"{path.relative_to(root).as_posix()}: a link to {os.readlink(path)}, which does "
+                                  "not exist; expected a file or a link to one")
+    return found
 
 
 def files_digest(files: list[SourceFile]) -> str:
