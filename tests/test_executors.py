@@ -162,8 +162,9 @@ def test_a_killed_ray_driver_resumes_without_redoing_finished_sets(tiny: tuple[P
         time.sleep(0.2)
         if (data / "study.db").exists():
             with sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True, timeout=30) as db:
-                first = db.execute("SELECT participant, task, ended FROM attempts "
-                                   "WHERE status = 'completed'").fetchall()
+                if db.execute("SELECT 1 FROM sqlite_master WHERE name = 'attempts'").fetchone():  # made by now
+                    first = db.execute("SELECT participant, task, ended FROM attempts "
+                                       "WHERE status = 'completed'").fetchall()
     driver.send_signal(signal.SIGKILL)
     driver.wait(30)
     assert first, "no set finished before the kill"
