@@ -5,7 +5,7 @@ checks its best few on a few others. Both are noisy, so the chosen profile is ju
 on ``--judge`` simulated people no trial or check used (ids from 1000); the judged loss (sum over the
 study's targets of ``z_mean**2 + z_sd**2``, as in the fit; lower is better) is what the study's size
 buys. Each size is ``TRIALSxPEOPLE`` (Optuna trials x simulated people per trial); the selection's people
-are the fit's (``select_people``), or as many as the trial's where it has more. Sizes cost in proportion
+are the fit's (``select_people``, or as many as a trial's where it has more). Sizes cost in proportion
 to trials x people; each runs with every seed of ``--seeds``, so that a size's spread over seeds shows
 how much of one fit's result is luck. A teaching study starts from the stage's default start (not a
 perception study's result), so its losses are comparable between sizes, not with a whole fit's.
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             for trials, people in sizes:
                 base = fit.Settings(budget=trials, seed=seed)
                 per_trial = {"people": people} if "/perception/" in args.study else {"people_teaching": people}
-                settings = replace(base, select_people=max(base.select_people, people), **per_trial)
+                settings = replace(base, **per_trial)
                 storage = f"sqlite:///{tmp}/{seed}-{trials}x{people}.optuna.db"
                 job = make_job(args.study, data_dir, storage, settings)
                 started = time.perf_counter()

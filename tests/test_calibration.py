@@ -182,6 +182,8 @@ def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_
     job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/perception/action", "perception", "cartpole", {},
                   "action", people, settings, cap=50)
     assert (list(fit.fit_people(job)), list(fit.selection_people(job))) == ([1, 2], [3, 4])  # others
+    more = fit.Job(**{**vars(job), "settings": fit.Settings(people=3, select_people=2)})
+    assert list(fit.selection_people(more)) == [4, 5, 6]  # never fewer than a trial's people
     result = fit.run_study(job)
     study = optuna.load_study(study_name=job.name, storage=job.storage)
     best_two = sorted(study.trials, key=lambda t: (t.value, t.number))[:2]

@@ -29,8 +29,9 @@ Stages, per task of the people's store:
    constant; the between-person and answer noise from the people's residuals.
 
 A study's best trial on a few simulated people is partly its luckiest, so its best few trials (3, a
-`Settings` field) are simulated again with other simulated people (6), and the best of them there is
-chosen; its loss there is the study's loss (with none to judge again: the best trial as it stands).
+`Settings` field) are simulated again with other simulated people (6, or as many as a trial's where
+those are more), and the best of them there is chosen; its loss there is the study's loss (with none
+to judge again: the best trial as it stands).
 
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
@@ -98,7 +99,7 @@ class Settings:
     horizon: int | None = None  # teaching episodes per person and trial, people's runs cut there too (None: whole)
     workers: int = 1
     select: int = 3  # a study's best trials simulated again with ``select_people`` other people; the best then wins
-    select_people: int = 6
+    select_people: int = 6  # at least as many as a trial's people: a noisier judgement than the trials' would not help
 
 
 @dataclass
@@ -161,8 +162,8 @@ def fit_people(job: Job) -> range:
 
 def selection_people(job: Job) -> range:
     """The simulated people the best trials are simulated again with: others than the trials'."""
-    first = fit_people(job).stop
-    return range(first, first + job.settings.select_people)
+    trial = fit_people(job)
+    return range(trial.stop, trial.stop + max(job.settings.select_people, len(trial)))
 
 
 def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], people: range) -> pd.DataFrame:
@@ -280,7 +281,7 @@ def _judge_again(job: Job, study: Any, sim: simulate.TaskSimulator, trial: Any, 
                  ) -> tuple[float, dict[str, float]]:
     """``trial``'s loss and its parts on the selection's people; kept in ``study``, so that a resumed fit
     does not simulate it again."""
-    key = f"selection/{job.settings.select_people}/{trial.number}"
+    key = f"selection/{len(selection_people(job))}/{trial.number}"
     if key not in study.user_attrs:
         loss, parts = _loss(job.people, _simulate(job, sim, profile, selection_people(job)))
         study.set_user_attr(key, {"loss": loss, "parts": parts})
