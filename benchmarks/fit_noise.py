@@ -27,8 +27,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
-
 from benchmarks import common
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,10 +44,11 @@ def parse_sizes(text: str) -> list[tuple[int, int]]:
     return sizes
 
 
-def make_job(study: str, data_dir: Path, storage: str, settings: Any) -> Any:
+def make_job(study: str, data_dir: Path, settings: Any) -> Any:
     """The fit's job for ``study`` (``task/perception/<space>`` or ``task/teaching/<method>``) on the
-    people of the imported store ``data_dir``."""
-    from analysis.calibration import agreement, fit, space, targets
+    people of the imported store ``data_dir``, built as `analysis.calibration.fit.calibrate` builds it
+    (no storage yet)."""
+    from analysis.calibration import fit, space
     from analysis.calibration.run import people_frames
     from tips.tasks import get_task
 
@@ -61,16 +60,14 @@ def make_job(study: str, data_dir: Path, storage: str, settings: Any) -> Any:
     data, episodes, _tlx, _ = people_frames(data_dir, [task])
     overrides = {g.task: dict(g.overrides) for g in data.protocol.tasks if g.task == task}.get(task, {})
     steps = data.steps[data.steps["task"] == task] if data.steps is not None else None
-    values = pd.concat([targets.per_set(episodes), agreement.values(steps, {task: get_task(task, **overrides)})],
-                       ignore_index=True)
+    values = fit.people_values(episodes, steps, {task: get_task(task, **overrides)})
     cap = data.protocol.episodes.max_per_condition
     sp = unit if stage == "perception" else fit.METHOD_SPACE[unit]
     counts = fit.teleop_counts(episodes, task, fit.SPACE_OF_TELEOP[sp], cap)
     if stage == "perception":
-        return fit.perception_job(storage, task, unit, values, overrides, counts, settings, cap)
-    taught = values[(values["task"] == task) & (values["target"] == f"episodes/{unit}")]["value"].tolist()
-    fixed = space.stop_rule_fixed(taught, cap)
-    return fit.teaching_job(storage, task, unit, values, overrides, counts, fixed, {}, settings, cap)
+        return fit.perception_job("", task, unit, values, overrides, counts, settings, cap)
+    fixed = space.stop_rule_fixed(fit.episode_counts(values, task, unit), cap)
+    return fit.teaching_job("", task, unit, values, overrides, counts, fixed, {}, settings, cap)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,17 +99,15 @@ def main(argv: list[str] | None = None) -> int:
             data_dir = Path(tmp) / "people"
             import_tips2020(args.legacy, data_dir)
         try:
-            make_job(args.study, data_dir, "sqlite://", fit.Settings())
+            prototype = make_job(args.study, data_dir, fit.Settings())
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         for seed in seeds:
             for trials, people in sizes:
-                base = fit.Settings(budget=trials, seed=seed)
-                per_trial = {"people": people} if "/perception/" in args.study else {"people_teaching": people}
-                settings = replace(base, **per_trial)
-                storage = f"sqlite:///{tmp}/{seed}-{trials}x{people}.optuna.db"
-                job = make_job(args.study, data_dir, storage, settings)
+                per_trial = {"people": people} if prototype.stage == "perception" else {"people_teaching": people}
+                job = replace(prototype, storage=f"sqlite:///{tmp}/{seed}-{trials}x{people}.optuna.db",
+                              settings=replace(prototype.settings, budget=trials, seed=seed, **per_trial))
                 started = time.perf_counter()
                 result = fit.run_study(job)
                 seconds = time.perf_counter() - started

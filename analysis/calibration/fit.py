@@ -353,7 +353,7 @@ def teaching_job(storage: str, task: str, method: str, values: pd.DataFrame, ove
         return target in _teleop_targets(condition) or (
             target.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and target.endswith(f"/{method}"))
 
-    also = () if fixed else tuple(a for a in [space.stop_rule_start(_episode_counts(values, task, method), cap)] if a)
+    also = () if fixed else tuple(a for a in [space.stop_rule_start(episode_counts(values, task, method), cap)] if a)
     return Job(storage, f"{task}/teaching/{method}", "teaching", task, overrides, method,
                _people_targets(values, task, wanted), settings, cap, start=start, also=also, fixed=fixed,
                teleop=counts)
@@ -372,7 +372,14 @@ def judge(job: Job, profile: dict[str, Any], people: range) -> tuple[float, dict
         sim.close()
 
 
-def _episode_counts(values: pd.DataFrame, task: str, method: str) -> list[float]:
+def people_values(episodes: pd.DataFrame, steps: pd.DataFrame | None, tasks: dict[str, Task],
+                  horizon: int | None = None) -> pd.DataFrame:
+    """The people's per-set target values (`targets.per_set` of their episodes, cut at ``horizon``) with their
+    teleoperation's agreement where their ``steps`` were recorded (`agreement.values`)."""
+    return pd.concat([targets.per_set(_cut(episodes, horizon)), agreement.values(steps, tasks)], ignore_index=True)
+
+
+def episode_counts(values: pd.DataFrame, task: str, method: str) -> list[float]:
     """The people's episodes taught with ``method`` on ``task``, one per set (`targets.per_set` values)."""
     return values[(values["task"] == task) & (values["target"] == f"episodes/{method}")]["value"].tolist()
 
@@ -506,10 +513,9 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     say = on_stage or (lambda _msg: None)
     url = f"sqlite:///{storage}"
     open_storage(url)  # its tables are made here, once, before any worker opens it
-    agreeing = agreement.values(steps, tasks)
-    cut = pd.concat([targets.per_set(_cut(episodes, settings.horizon)), agreeing], ignore_index=True)
+    cut = people_values(episodes, steps, tasks, settings.horizon)
     whole = targets.per_set(episodes)  # whether people taught to the cap is read off their whole runs
-    fixed = {(t, m): space.stop_rule_fixed(_episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
+    fixed = {(t, m): space.stop_rule_fixed(episode_counts(whole, t, m), cap) for t in tasks for m in METHOD_SPACE}
     counts = {(t, sp): teleop_counts(episodes, t, SPACE_OF_TELEOP[sp], cap) for t in tasks for sp in SPACE_OF_TELEOP}
     jobs = [perception_job(url, t, sp, cut, overrides[t], counts[(t, sp)], settings, cap)
             for t in tasks for sp in ("state", "action")]

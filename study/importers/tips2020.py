@@ -238,7 +238,6 @@ def _files_under(root: Path) -> list[Path]:
             subfolders[:] = []
             continue
         walked.add(real)
-        subfolders.sort()
         for name in names:
             path = Path(folder) / name
             if path.is_file():
