@@ -157,6 +157,18 @@ def test_gail_runs_end_to_end_seeded_and_gives_an_evaluable_policy() -> None:
     assert actions.shape == (len(obs_r), 2) and (np.abs(actions) <= 0.5 + 1e-6).all()
 
 
+def test_gail_leaves_nothing_in_the_temporary_directory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import tempfile
+
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    assert tempfile.gettempdir() == str(tmp_path)
+    obs, actions = oracle_demos(CARTPOLE, 1)
+    trained = train_gail(CARTPOLE, obs, actions, timesteps=512, seed=0, config=TINY_GAIL)
+    assert trained.timesteps >= 512
+    assert list(tmp_path.iterdir()) == []  # PPO's default logger makes an SB3-<time> folder here
+
+
 # --------------------------------------------------------------------------- the per-participant table
 
 

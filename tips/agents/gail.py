@@ -33,6 +33,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
@@ -312,6 +313,9 @@ def _train_gail(task: Task, obs: np.ndarray, actions: np.ndarray, timesteps: int
                 gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
                 vf_coef=config.vf_coef, max_grad_norm=config.max_grad_norm, policy_kwargs=policy_kwargs,
                 seed=ppo_seed, device="cpu", verbose=0)
+    # PPO's own logger would make an empty SB3-<time> folder in the system's temporary directory on every
+    # run (a report's GAIL* baselines: one per set and space); this one keeps its records in memory only
+    model.set_logger(Logger(folder=None, output_formats=[]))
     rounds = DiscriminatorRounds(trainer, venv.action_space)
     model.learn(total_timesteps=timesteps, callback=rounds, progress_bar=False)
     venv.close()
