@@ -64,11 +64,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from analysis.calibration.run import calibrate_store
 
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()] if args.tasks else None
-    budget = {} if args.budget is None else {"budget": args.budget}
-    settings = Settings(seed=args.seed, workers=args.workers, **budget)
+    given = {"budget": args.budget, "people": args.people, "people_teaching": args.people_teaching}
+    settings = Settings(seed=args.seed, workers=args.workers, **{k: v for k, v in given.items() if v is not None})
     run = calibrate_store(args.data, args.out, settings, tasks, progress=progress)
     check = run.calibration.check
-    progress(f"fitted in {run.calibration.seconds:.0f} s ({settings.budget} trials per study, seed {args.seed}); "
+    progress(f"fitted in {run.calibration.seconds:.0f} s ({settings.budget} trials per study on {settings.people} "
+             f"(perception) and {settings.people_teaching} (teaching) simulated people each, seed {args.seed}); "
              f"check simulation: {int(check['passes'].sum())} of {len(check)} targets within the bar")
     progress(f"fit record: {run.fit_json}; Optuna storage (resumable): {run.storage}")
     print(run.out)
@@ -96,6 +97,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="the profile file to write, e.g. protocols/calibrated-2020.yaml")
     p.add_argument("--budget", type=positive, default=None,
                    help="Optuna trials per study, 4 studies per task (default: analysis.calibration.fit.Settings)")
+    p.add_argument("--people", type=positive, default=None,
+                   help="simulated people per trial of a perception study and in the check simulation (default 4): "
+                        "more give a less noisy fit for proportionally more time (benchmarks/fit_noise.py)")
+    p.add_argument("--people-teaching", type=positive, default=None,
+                   help="simulated people per trial of a teaching study (default 3; these studies are most of a "
+                        "fit's time)")
     p.add_argument("--workers", type=positive, default=1, help="studies fitted at once (processes)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--tasks", help="comma-separated tasks to fit (default: every task of the store)")

@@ -465,8 +465,12 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     from analysis.load import load_study
 
     out = tmp_path / "fitted.yaml"
-    study("calibrate", "--data", str(mini_people), "--out", str(out), "--budget", "1", "--tasks", "cartpole")
+    size = ("--budget", "1", "--people", "2", "--people-teaching", "2", "--tasks", "cartpole")
+    first = study("calibrate", "--data", str(mini_people), "--out", str(out), *size)
+    assert "on 2 (perception) and 2 (teaching) simulated people each" in first.stdout + first.stderr
     profile = yaml.safe_load(out.read_text())
+    recorded_size = profile["calibration"]["settings"]
+    assert (recorded_size["people"], recorded_size["people_teaching"]) == (2, 2)
     row = load_study(mini_people).imported["imports"].iloc[0]
     (recorded,) = profile["calibration"]["imports"]
     assert (recorded["format"], recorded["source"], recorded["files_sha256"]) == (
@@ -474,7 +478,7 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     assert f"files sha256 {row['files_sha256'][:16]}" in out.read_text().splitlines()[1]
     assert out.with_suffix(".fit.json").is_file() and out.with_suffix(".optuna.db").is_file()
     assert "resumed_trials" not in profile["calibration"]
-    study("calibrate", "--data", str(mini_people), "--out", str(out), "--budget", "1", "--tasks", "cartpole")
+    study("calibrate", "--data", str(mini_people), "--out", str(out), *size)
     again = yaml.safe_load(out.read_text())
     assert again["tasks"] == profile["tasks"]  # the complete studies resumed: the same fit
     assert set(again["calibration"]["resumed_trials"].values()) == {1}
@@ -483,6 +487,10 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     assert {s["selected"] for s in record} == {0} and all(math.isfinite(s["trial_loss"]) for s in record)
     perception = {s["name"]: s["parts"] for s in record}["cartpole/perception/action"]
     assert set(perception) == {"teleop_return/teleop_action", "teleop_agreement/teleop_action"}  # the steps' too
+    other = study("calibrate", "--data", str(mini_people), "--out", str(out), "--budget", "1", "--people", "3",
+                  "--tasks", "cartpole", check=False)  # trials on other numbers of people are never mixed in
+    assert other.returncode == 2 and "other people" in other.stderr and "give --out another path" in other.stderr
+    assert yaml.safe_load(out.read_text()) == again  # the profile written before stays
     data = yaml.safe_load(DEMO.read_text())
     data["simulated"] = {"profile": out.name}
     (tmp_path / "proto.yaml").write_text(yaml.safe_dump(data))
