@@ -270,7 +270,7 @@ def test_a_teaching_study_teleoperates_as_many_episodes_as_the_people_did_drawn_
     episodes = pd.DataFrame(rows).groupby("participant")
     assert set(episodes.size()) <= set(range(1, 6)) and episodes.size().nunique() > 1  # drawn from the range
     assert episodes["normalised_return"].nunique().max() > 1
-    values = fit._simulate(job, sim, profile, fit.fit_people(job))
+    values = fit.simulate_people(job, sim, profile, fit.fit_people(job))
     sim.close()
     teleop = values[values["target"] == "teleop_return/teleop_action"].set_index("participant")["value"]
     assert teleop.to_dict() == pytest.approx(episodes["normalised_return"].mean().to_dict())  # those episodes
@@ -367,6 +367,37 @@ def test_the_fit_noise_benchmark_judges_each_seed_and_size_on_fresh_people(mini_
     assert "TRIALSxPEOPLE" in capsys.readouterr().err
     assert fit_noise.main(["--study", "cartpole/teaching/bc", "--data-dir", str(mini_people)]) == 2
     assert "TASK/teaching/(tips|dcoach)" in capsys.readouterr().err
+
+
+def test_the_perception_reach_benchmark_judges_its_best_random_profiles_and_the_fitted_one_afresh(
+        mini_people: Path, tmp_path: Path, capsys) -> None:
+    from benchmarks import perception_reach
+
+    def run(seed: int, out: Path) -> dict:
+        assert perception_reach.main(["--study", "cartpole/perception/action", "--profiles", "3", "--people", "1",
+                                      "--best", "2", "--judge", "3", "--seed", str(seed), "--data-dir",
+                                      str(mini_people), "--out", str(out)]) == 0
+        return json.loads(out.read_text())
+
+    report = run(0, tmp_path / "a.json")
+    assert len(report["searched_losses"]) == 3 and [r["rank"] for r in report["best"]] == [1, 2]
+    assert [r["search_loss"] for r in report["best"]] == sorted(report["searched_losses"])[:2]
+    for row in [*report["best"], report["fitted"]]:
+        assert set(row["judged"]) == set(report["people_targets"])
+        assert {v["n"] for v in row["judged"].values()} == {3}  # judged on --judge simulated people
+        assert math.isfinite(row["judged_loss"])
+        assert row["judged_loss"] == pytest.approx(sum(row["judged_parts"].values()))
+    assert report["fitted"]["teacher"]["action_model"] == "perceived"
+    assert run(0, tmp_path / "b.json")["best"] == report["best"]  # seeded: the same draws and simulations
+    assert [r["values"] for r in run(1, tmp_path / "c.json")["best"]] != [r["values"] for r in report["best"]]
+    assert perception_reach.main(["--study", "cartpole/teaching/tips", "--data-dir", str(mini_people)]) == 2
+    assert "TASK/perception/(state|action)" in capsys.readouterr().err
+    assert perception_reach.main(["--profiles", "0", "--data-dir", str(mini_people)]) == 2
+    assert "--profiles 0" in capsys.readouterr().err
+    (tmp_path / "other.yaml").write_text("tasks: {reacher: {}}\n")
+    assert perception_reach.main(["--study", "cartpole/perception/action", "--profile", str(tmp_path / "other.yaml"),
+                                  "--data-dir", str(mini_people)]) == 2
+    assert "no teacher for task 'cartpole'" in capsys.readouterr().err
 
 
 def test_the_calibration_section_puts_each_target_beside_the_people_and_draws_each_task(mini_people: Path,

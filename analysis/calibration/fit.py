@@ -135,7 +135,9 @@ class StudyResult:
     trial_loss: float | None = None  # its loss on the fit's own people (``loss``: on the selection's, if any)
 
 
-def _loss(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
+def loss_of(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
+    """The fit's loss of simulated per-set values ``sim`` against the people's (mean, sd) per target, and
+    its part per target (``z_mean**2 + z_sd**2``; a target the simulation lacks costs 10)."""
     summary = targets.summarise(sim).set_index("target")
     total, parts = 0.0, {}
     for target, (mean, sd) in people.items():
@@ -166,7 +168,9 @@ def selection_people(job: Job) -> range:
     return range(trial.stop, trial.stop + max(job.settings.select_people, len(trial)))
 
 
-def _simulate(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], people: range) -> pd.DataFrame:
+def simulate_people(job: Job, sim: simulate.TaskSimulator, profile: dict[str, Any], people: range) -> pd.DataFrame:
+    """``people`` simulated with ``profile`` as a trial of ``job``'s study simulates them: their per-set
+    target values (`targets.per_set`, teleoperation agreement included where ``job`` has that target)."""
     s = job.settings
     rows: list[dict[str, Any]] = []
     teleop = SPACE_OF_TELEOP[job.unit if job.stage == "perception" else METHOD_SPACE[job.unit]]
@@ -253,7 +257,7 @@ def run_study(job: Job) -> StudyResult:
         values = {p.name: p.suggest(trial) for p in params}
         for spread in varied:
             values[spread] = space.SPREADS[spread].suggest(trial)
-        loss, parts = _loss(job.people, _simulate(job, sim, profile_for(values), fit_people(job)))
+        loss, parts = loss_of(job.people, simulate_people(job, sim, profile_for(values), fit_people(job)))
         for target, part in parts.items():
             trial.set_user_attr(target, part)
         return loss
@@ -283,7 +287,7 @@ def _judge_again(job: Job, study: Any, sim: simulate.TaskSimulator, trial: Any, 
     does not simulate it again."""
     key = f"selection/{len(selection_people(job))}/{trial.number}"
     if key not in study.user_attrs:
-        loss, parts = _loss(job.people, _simulate(job, sim, profile, selection_people(job)))
+        loss, parts = loss_of(job.people, simulate_people(job, sim, profile, selection_people(job)))
         study.set_user_attr(key, {"loss": loss, "parts": parts})
     judged = study.user_attrs[key]
     return float(judged["loss"]), {k: float(v) for k, v in judged["parts"].items()}
@@ -359,17 +363,21 @@ def teaching_job(storage: str, task: str, method: str, values: pd.DataFrame, ove
                teleop=counts)
 
 
-def judge(job: Job, profile: dict[str, Any], people: range) -> tuple[float, dict[str, float]]:
+def judge(job: Job, profile: dict[str, Any], people: range, sim: simulate.TaskSimulator | None = None
+          ) -> tuple[float, dict[str, float]]:
     """The loss of ``profile`` on ``job``'s targets and its parts, simulated with ``people`` (ids other than
-    the fit's and the selection's give a judgement free of the search's luck)."""
+    the fit's and the selection's give a judgement free of the search's luck); ``sim``: a simulator of
+    ``job``'s task and seed to reuse (its prepared agents), else one of its own."""
     import torch
 
     torch.set_num_threads(1)
-    sim = simulate.TaskSimulator(get_task(job.task, **job.overrides), job.settings.seed)
+    if sim is not None:
+        return loss_of(job.people, simulate_people(job, sim, profile, people))
+    own = simulate.TaskSimulator(get_task(job.task, **job.overrides), job.settings.seed)
     try:
-        return _loss(job.people, _simulate(job, sim, profile, people))
+        return loss_of(job.people, simulate_people(job, own, profile, people))
     finally:
-        sim.close()
+        own.close()
 
 
 def people_values(episodes: pd.DataFrame, steps: pd.DataFrame | None, tasks: dict[str, Task],
