@@ -5,11 +5,12 @@ perception and motor parameters (`analysis.calibration.space.PERCEPTION`) for te
 return and keys (agreement with the perceived rule) are like the people's. Here the same ranges are
 sampled at random instead (``--profiles`` profiles, one seeded generator, no spread between simulated
 people), each simulated as the fit's perception study simulates a trial (``--people`` simulated people,
-the fit's teleoperation episodes each), and the best ``--best`` by that loss are judged again on
-``--judge`` simulated people no search used (ids from 1000), each teleoperating as many episodes as the
-people did (drawn from their range, as a profile draws it): the judged loss says what the model can
-reach, free of the search's luck. The profile of ``--profile`` (default: the shipped calibrated one;
-its teacher and spread for that task and space) is judged on the same people, beside them.
+the fit's teleoperation episodes each, or with ``--search-episodes people`` the people's), and the best
+``--best`` by that loss are judged again on ``--judge`` simulated people no search used (ids from 1000),
+each teleoperating as many episodes as the people did (drawn from their range, as a profile draws it):
+the judged loss says what the model can reach, free of the search's luck. The profile of ``--profile``
+(default: the shipped calibrated one; its teacher and spread for that task and space) is judged on the
+same people, beside them.
 
 The loss is the fit's: the sum over the study's targets of ``z_mean**2 + z_sd**2`` (lower is better).
 
@@ -70,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--people", type=int, default=6, help="simulated people per searched profile")
     parser.add_argument("--best", type=int, default=6, help="the best searched profiles judged again")
     parser.add_argument("--judge", type=int, default=12, help="fresh simulated people each judged profile meets")
+    parser.add_argument("--search-episodes", choices=("fit", "people"), default="fit",
+                        help="teleoperation episodes per searched person: the fit's perception studies' (3), or "
+                             "as many as the people did (state-space teleoperation improves over its episodes)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--profile", type=Path, default=ROOT / "protocols" / "calibrated-2020.yaml")
     parser.add_argument("--data-dir", type=Path, default=None,
@@ -96,7 +100,9 @@ def main(argv: list[str] | None = None) -> int:
             data_dir = Path(tmp) / "people"
             import_tips2020(args.legacy, data_dir)
         try:
-            search_job = make_job(args.study, data_dir, replace(fit.Settings(), seed=args.seed, people=args.people))
+            episodes = {"perception_teleop_episodes": None} if args.search_episodes == "people" else {}
+            search_job = make_job(args.study, data_dir, replace(fit.Settings(), seed=args.seed, people=args.people,
+                                                                **episodes))
             if search_job.stage != "perception":
                 raise ValueError(f"--study {args.study!r}: expected TASK/perception/(state|action)")
             fitted = profile_teacher(args.profile, search_job.task, search_job.unit)
@@ -127,8 +133,11 @@ def main(argv: list[str] | None = None) -> int:
             sim.close()
 
     names = sorted(search_job.people)
-    print(f"\n## {args.study}: {args.profiles} random profiles on {args.people} simulated people each "
-          f"({search_seconds:.0f} s); the best {args.best} and the fitted profile judged on {args.judge} fresh ones\n")
+    searched_episodes = ("the people's" if args.search_episodes == "people"
+                         else str(search_job.settings.perception_teleop_episodes))
+    print(f"\n## {args.study}: {args.profiles} random profiles on {args.people} simulated people each, "
+          f"{searched_episodes} teleoperation episodes each ({search_seconds:.0f} s); the best {args.best} and the "
+          f"fitted profile judged on {args.judge} fresh ones, the people's episodes each\n")
     print("people: " + "; ".join(f"{t} {m:.3f} ± {sd:.3f}" for t, (m, sd) in sorted(search_job.people.items())))
     print()
     params = [p.name for p in space.PERCEPTION]
@@ -144,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         + [(f"fitted ({args.profile.name})", "-", f"{shipped['judged_loss']:.2f}", *cells(shipped),
             *[_short(fitted["teacher"].get(n, "-")) for n in params])]))
     common.write_json(out, {"study": args.study, "profiles": args.profiles, "people": args.people,
+                            "search_episodes": args.search_episodes,
                                  "judge": args.judge, "seed": args.seed, "people_targets": search_job.people,
                                  "search_seconds": round(search_seconds, 1), "best": rows, "fitted": shipped,
                                  "searched_losses": [r["search_loss"] for r in searched],
