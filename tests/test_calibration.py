@@ -380,7 +380,8 @@ def test_the_perception_reach_benchmark_judges_its_best_random_profiles_and_the_
         return json.loads(out.read_text())
 
     report = run(0, tmp_path / "a.json")
-    assert len(report["searched_losses"]) == 3 and [r["rank"] for r in report["best"]] == [1, 2]
+    assert report["search_episodes"] == "fit" and len(report["searched_losses"]) == 3
+    assert [r["rank"] for r in report["best"]] == [1, 2]
     assert [r["search_loss"] for r in report["best"]] == sorted(report["searched_losses"])[:2]
     for row in [*report["best"], report["fitted"]]:
         assert set(row["judged"]) == set(report["people_targets"])
