@@ -98,11 +98,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=positive, default=None,
                    help="Optuna trials per study, 4 studies per task (default: analysis.calibration.fit.Settings)")
     p.add_argument("--people", type=positive, default=None,
-                   help="simulated people per trial of a perception study and in the check simulation (default 4): "
-                        "more give a less noisy fit for proportionally more time (benchmarks/fit_noise.py)")
+                   help="simulated people per trial of a perception study and in the check simulation (default: "
+                        "analysis.calibration.fit.Settings): more give a less noisy fit for proportionally more "
+                        "time (benchmarks/fit_noise.py)")
     p.add_argument("--people-teaching", type=positive, default=None,
-                   help="simulated people per trial of a teaching study (default 3; these studies are most of a "
-                        "fit's time)")
+                   help="simulated people per trial of a teaching study, the studies that are most of a fit's time "
+                        "(default: analysis.calibration.fit.Settings)")
     p.add_argument("--workers", type=positive, default=1, help="studies fitted at once (processes)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--tasks", help="comma-separated tasks to fit (default: every task of the store)")

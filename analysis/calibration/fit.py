@@ -371,13 +371,12 @@ def judge(job: Job, profile: dict[str, Any], people: range, sim: simulate.TaskSi
     import torch
 
     torch.set_num_threads(1)
-    if sim is not None:
-        return loss_of(job.people, simulate_people(job, sim, profile, people))
-    own = simulate.TaskSimulator(get_task(job.task, **job.overrides), job.settings.seed)
+    own = None if sim is not None else simulate.TaskSimulator(get_task(job.task, **job.overrides), job.settings.seed)
     try:
-        return loss_of(job.people, simulate_people(job, own, profile, people))
+        return loss_of(job.people, simulate_people(job, sim or own, profile, people))
     finally:
-        own.close()
+        if own is not None:
+            own.close()
 
 
 def people_values(episodes: pd.DataFrame, steps: pd.DataFrame | None, tasks: dict[str, Task],
