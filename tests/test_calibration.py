@@ -174,6 +174,19 @@ def test_a_perception_study_simulates_the_agreement_of_its_teleoperation_keys(tm
     assert careful > sloppy + 0.1  # wrong keys lower it
 
 
+def test_a_slower_simulated_reaction_shows_as_a_longer_teleoperation_lag() -> None:
+    sim = fit.simulate.TaskSimulator(get_task("cartpole"), 1)
+    lags = {}
+    for delay in (1, 8):
+        steps: list[pd.DataFrame] = []
+        params = TeacherParams(reaction_delay=delay, error_probability=0.0, decision_interval=1, press_steps=1)
+        sim.run("teleop_action", params, 1, 2, stop=False, steps=steps)
+        lags[delay] = fit.agreement.values(pd.concat(steps), {"cartpole": sim.task}).set_index(
+            "target")["value"]["teleop_lag/teleop_action"]
+    sim.close()
+    assert lags[8] >= lags[1] + 5, lags  # the lag target reads the reaction delay off the keys
+
+
 def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_chosen(tmp_path: Path) -> None:
     import optuna
 
@@ -337,6 +350,8 @@ def test_teleoperation_agreement_finds_the_lag_and_counts_wrong_keys_within_epis
                           **{f"obs_{i}": obs[:, i] for i in range(4)}, "action_0": (pushed > 0).astype(float)})
     row = agreement.per_set(frame, {"cartpole": task}).iloc[0]
     assert row["target"] == "teleop_agreement/teleop_action" and row["lag"] == lag
+    as_targets = agreement.values(frame, {"cartpole": task}).set_index("target")["value"]
+    assert as_targets.to_dict() == {"teleop_agreement/teleop_action": row["value"], "teleop_lag/teleop_action": lag}
     compared = (np.roll(want, lag) != 0)[lag:200].sum() + (np.roll(want, lag) != 0)[200 + lag:].sum()
     assert row["pairs"] == compared  # no pair across the episodes' boundary
     assert abs(row["value"] - (1 - wrong[want != 0].mean())) < 0.05
@@ -518,7 +533,8 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     assert {s["resumed"] for s in record} == {1}
     assert {s["selected"] for s in record} == {0} and all(math.isfinite(s["trial_loss"]) for s in record)
     perception = {s["name"]: s["parts"] for s in record}["cartpole/perception/action"]
-    assert set(perception) == {"teleop_return/teleop_action", "teleop_agreement/teleop_action"}  # the steps' too
+    assert set(perception) == {"teleop_return/teleop_action", "teleop_agreement/teleop_action",
+                               "teleop_lag/teleop_action"}  # the steps' too
     other = study("calibrate", "--data", str(mini_people), "--out", str(out), "--budget", "1", "--people", "3",
                   "--tasks", "cartpole", check=False)  # trials on other numbers of people are never mixed in
     assert other.returncode == 2 and "other people" in other.stderr and "give --out another path" in other.stderr

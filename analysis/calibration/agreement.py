@@ -5,9 +5,11 @@ A teleoperated step's executed action has a direction per action dimension; the 
 for everyone) says which direction the state seen then wants. A set's agreement is the share of
 (step, dimension) pairs where both have a direction and the two are the same, at the lag (0 to
 `MAX_LAG` steps between the state and the action) where the set agrees best, so a reaction delay
-does not count as disagreement. Lapses (no key) and keys inside the dead band are not compared;
-wrong keys and keys the rule would not press the other way are. The same function reads people's
-imported steps and simulated ones, so both are measured alike whatever the rule gets wrong.
+does not count as disagreement; that lag is a target of its own (``teleop_lag``, in steps): a short
+reaction and a long one with a better eye can agree alike, and only the lag tells them apart. Lapses
+(no key) and keys inside the dead band are not compared; wrong keys and keys the rule would not press
+the other way are. The same function reads people's imported steps and simulated ones, so both are
+measured alike whatever the rule gets wrong.
 
 Compared dimensions: CartPole its push (the action is always a push: with no key the 2020 code,
 like ours, pushed at random), Reacher both joints (no torque: no direction), LunarLander its side
@@ -91,8 +93,13 @@ def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
 
 
 def values(steps: pd.DataFrame | None, tasks: dict[str, Task]) -> pd.DataFrame:
-    """`per_set` as `targets.per_set` rows (task, target, participant, value); none without steps."""
+    """`per_set` as `targets.per_set` rows (task, target, participant, value): per set its agreement
+    (``teleop_agreement/<condition>``) and the lag it was found at (``teleop_lag/<condition>``, steps);
+    none without steps."""
     columns = ["task", "target", "participant", "value"]
     if steps is None or steps.empty:
         return pd.DataFrame(columns=columns)
-    return per_set(steps, {t: task for t, task in tasks.items() if t in COMPARED})[columns]
+    sets = per_set(steps, {t: task for t, task in tasks.items() if t in COMPARED})
+    lags = sets.assign(target=sets["target"].str.replace("teleop_agreement/", "teleop_lag/", regex=False),
+                       value=sets["lag"].astype(float))
+    return pd.concat([sets[columns], lags[columns]], ignore_index=True)

@@ -44,7 +44,7 @@ def fit_targets(people: Any, simulated: Any, participants: set[int] | None = Non
     p_vals, s_vals = set_values(people, persons), set_values(simulated, participants)
     p_sum = targets.summarise(p_vals[p_vals["task"].isin(set(s_vals["task"]))])
     if getattr(simulated, "steps", None) is None:
-        p_sum = p_sum[p_sum["target"].map(targets.kind_of) != "teleop_agreement"]
+        p_sum = p_sum[~p_sum["target"].map(targets.kind_of).isin(("teleop_agreement", "teleop_lag"))]
     return targets.comparison_table(p_sum.reset_index(drop=True), targets.summarise(s_vals))
 
 

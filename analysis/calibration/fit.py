@@ -3,7 +3,7 @@
 Stages, per task of the people's store:
 
 1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` and
-   ``teleop_agreement`` (where the people's steps were recorded: `agreement`) of the space's
+   ``teleop_agreement`` and its ``teleop_lag`` (where the people's steps were recorded: `agreement`) of the space's
    teleoperation condition (short teleoperation runs, ``perception_teleop_episodes``, no teaching): a cheap
    first estimate, where stage 2 starts;
 2. teaching (per method, jointly with the perception of the method's space): `space.PERCEPTION`,
@@ -77,12 +77,13 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 8  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 9  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
 # 7: the error probability varies between people too;
-# 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them)
+# 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them);
+# 9: the lag of teleoperation's agreement, a target beside it
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -325,9 +326,10 @@ def _param(params: tuple[space.Param, ...], name: str) -> space.Param | None:
     return None
 
 
-def _teleop_targets(condition: str) -> tuple[str, str]:
-    """A teleoperation condition's fit targets: its return, and its keys' agreement with the perceived rule."""
-    return f"teleop_return/{condition}", f"teleop_agreement/{condition}"
+def _teleop_targets(condition: str) -> tuple[str, str, str]:
+    """A teleoperation condition's fit targets: its return, its keys' agreement with the perceived rule and
+    the lag of that agreement."""
+    return f"teleop_return/{condition}", f"teleop_agreement/{condition}", f"teleop_lag/{condition}"
 
 
 def _people_targets(values: pd.DataFrame, task: str, wanted: Callable[[str], bool]) -> dict[str, tuple[float, float]]:

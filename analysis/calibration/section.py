@@ -26,7 +26,8 @@ matplotlib.use("Agg")
 REPORT_DRAWS = 2000  # per target: the probabilities' Monte-Carlo sd is at most 0.011
 KIND_TITLES = {"teleop_return": "Teleoperation return (normalised)", "feedback_first": "Feedback rate, first episodes",
                "feedback_run": "Feedback rate, whole run", "episodes": "Episodes taught", "tlx": "NASA-TLX (0-10)",
-               "teleop_agreement": "Teleoperation keys the perceived rule wants"}
+               "teleop_agreement": "Teleoperation keys the perceived rule wants",
+               "teleop_lag": "Lag of those keys (steps)"}
 
 
 def target_figure(fits: pd.DataFrame, task: str) -> Figure:

@@ -13,7 +13,8 @@ never targets, they are what the calibrated model predicts):
   `FIRST_EPISODES` episodes; ``feedback_run/<method>``: over every episode;
 - ``tlx/<condition>/<subscale>``: the raw 0-10 NASA-TLX rating (performance as failure);
 - ``teleop_agreement/<condition>``: where the teleoperated steps were recorded, the share of them whose
-  action goes the way the perceived rule wants (`agreement`, which computes it: `per_set` reads episodes).
+  action goes the way the perceived rule wants (`agreement`, which computes it: `per_set` reads episodes);
+- ``teleop_lag/<condition>``: with it, the lag in steps (state to action) at which the set agrees best.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ SUBSCALES = ("mental", "physical", "temporal", "performance", "effort", "frustra
 # Smallest between-person sd a target is measured against (its kind's resolution): people may
 # agree exactly (every Reacher participant taught all 50 episodes), and a ratio of sds needs a floor.
 SD_FLOOR = {"teleop_return": 0.05, "episodes": 1.0, "feedback_first": 0.02, "feedback_run": 0.02, "tlx": 0.5,
-            "teleop_agreement": 0.02}
+            "teleop_agreement": 0.02, "teleop_lag": 1.0}
 
 EPISODE_COLUMNS = ["participant", "task", "condition", "method", "space", "episode", "normalised_return",
                    "feedback_rate", "length", "terminated"]
