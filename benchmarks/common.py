@@ -93,6 +93,16 @@ def legacy_2020() -> Path:
     return next((c for c in LEGACY_CANDIDATES if c.is_dir()), LEGACY_CANDIDATES[0])
 
 
+def people_store(data_dir: Path | None, legacy: Path, tmp: Path) -> Path:
+    """``data_dir``, an imported store of people, or (None) a fresh import of ``legacy`` under ``tmp``."""
+    if data_dir is not None:
+        return data_dir
+    from study.importers.tips2020 import import_tips2020
+
+    import_tips2020(legacy, tmp / "people")
+    return tmp / "people"
+
+
 LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}  # with this, a one-machine Ray cluster binds to 127.0.0.1
 
 

@@ -90,14 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     common.single_thread()
 
     from analysis.calibration import fit
-    from study.importers.tips2020 import import_tips2020
 
     runs: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
-        data_dir = args.data_dir
-        if data_dir is None:
-            data_dir = Path(tmp) / "people"
-            import_tips2020(args.legacy, data_dir)
+        data_dir = common.people_store(args.data_dir, args.legacy, Path(tmp))
         try:
             prototype = make_job(args.study, data_dir, fit.Settings())
         except ValueError as exc:

@@ -91,14 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     common.single_thread()
 
     from analysis.calibration import fit, simulate, space, targets
-    from study.importers.tips2020 import import_tips2020
     from tips.tasks import get_task
 
     with tempfile.TemporaryDirectory() as tmp:
-        data_dir = args.data_dir
-        if data_dir is None:
-            data_dir = Path(tmp) / "people"
-            import_tips2020(args.legacy, data_dir)
+        data_dir = common.people_store(args.data_dir, args.legacy, Path(tmp))
         try:
             episodes = {"perception_teleop_episodes": None} if args.search_episodes == "people" else {}
             search_job = make_job(args.study, data_dir, replace(fit.Settings(), seed=args.seed, people=args.people,
