@@ -32,7 +32,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from benchmarks import common
 from benchmarks.fit_noise import JUDGE_FIRST, make_job
@@ -55,8 +54,15 @@ def random_values(params: Any, rng: np.random.Generator) -> dict[str, float | in
 
 
 def profile_teacher(path: Path, task: str, space_name: str) -> dict[str, Any]:
-    """``{"teacher": ..., "variation": ...}`` of ``task`` and ``space_name`` in a calibrated profile file."""
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    """``{"teacher": ..., "variation": ...}`` of ``task`` and ``space_name`` in a calibrated profile file
+    (`study.teacher_profile.load_profile`: validated; ValueError naming the file otherwise)."""
+    from study.protocol_errors import ProtocolError
+    from study.teacher_profile import load_profile
+
+    try:
+        data = load_profile(path)
+    except ProtocolError as exc:
+        raise ValueError(f"--profile {exc}") from None
     try:
         part = data["tasks"][task][space_name]
     except (KeyError, TypeError):
@@ -150,10 +156,10 @@ def main(argv: list[str] | None = None) -> int:
             *[_short(fitted["teacher"].get(n, "-")) for n in params])]))
     common.write_json(out, {"study": args.study, "profiles": args.profiles, "people": args.people,
                             "search_episodes": args.search_episodes,
-                                 "judge": args.judge, "seed": args.seed, "people_targets": search_job.people,
-                                 "search_seconds": round(search_seconds, 1), "best": rows, "fitted": shipped,
-                                 "searched_losses": [r["search_loss"] for r in searched],
-                                 "time": time.strftime("%Y-%m-%d %H:%M")})
+                            "judge": args.judge, "seed": args.seed, "people_targets": search_job.people,
+                            "search_seconds": round(search_seconds, 1), "best": rows, "fitted": shipped,
+                            "searched_losses": [r["search_loss"] for r in searched],
+                            "time": time.strftime("%Y-%m-%d %H:%M")})
     return 0
 
 
