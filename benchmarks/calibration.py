@@ -14,7 +14,9 @@ restricts the sets, and the tables then say the run was reduced), and prints:
 2. the held-out predictions as they come, beside the people's (never fitted): final TIPS / D-COACH
    evaluations with the t interval of the mean, TIPS better than D-COACH, learning curves (a set
    that stopped earlier keeps its last evaluation: "n carried"), BC;
-3. the fit's time, budget and seed (from the profile's ``.fit.json``); the bar: under an hour.
+3. the fit's time, budget and seed (from the profile's ``.fit.json`` beside it, or ``--fit-json``); the
+   bar: under an hour. A profile with no fit record (``--profile keep`` with a hand-set profile, e.g.
+   the oracle teachers) has no such bar.
 
     python -m benchmarks.calibration [--data-dir DIR] [--participants 1-8] [--workers 2] [--learner people]
                                      [--legacy FOLDER --people 6-8]
@@ -60,6 +62,11 @@ def people_label(ids: list[int]) -> str:
     if ids == list(range(ids[0], ids[-1] + 1)) and len(ids) > 1:
         return f"P{ids[0]}-P{ids[-1]}"
     return ", ".join(f"P{i}" for i in ids)
+
+
+def fit_record_of(profile: Path) -> Path:
+    """The fit record ``study calibrate`` writes beside a profile: NAME.fit.json for NAME.yaml."""
+    return profile.with_suffix(".fit.json")
 
 
 def measure_order(measure: str) -> tuple[int, str, int]:
@@ -118,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
     parser.add_argument("--data-dir", type=Path, default=ROOT / "data" / "calibration-check")
     parser.add_argument("--legacy", type=Path, default=common.legacy_2020())
-    parser.add_argument("--fit-json", type=Path, default=ROOT / "protocols" / "calibrated-2020.fit.json")
+    parser.add_argument("--fit-json", type=Path, default=None,
+                        help="the fit's record (default: the profile's NAME.fit.json beside it)")
     parser.add_argument("--profile", type=Path, default=ROOT / "protocols" / "calibrated-2020.yaml",
                         help="the simulated-participant profile to check ('keep': the protocol's own)")
     parser.add_argument("--participants", default="all", help="the simulated sets: 'all' or ids like 1-8,12")
@@ -139,11 +147,14 @@ def main(argv: list[str] | None = None) -> int:
     from study.simulation import simulate
 
     profile = None if str(args.profile) == "keep" else args.profile
+    if args.fit_json is None and profile is not None:
+        args.fit_json = fit_record_of(profile)
     learner = OLD_CODE_TASKS if args.learner == "people" else None
     if profile or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")
         args.protocol = with_profile(args.protocol, profile, made, learner)
     protocol = load_protocol(args.protocol)
+    checked = profile.name if profile is not None else f"the protocol's own profile, {protocol.simulated.profile}"
     ids = protocol.participant_ids() if args.participants == "all" else parse_id_ranges(args.participants)
     persons = None if args.people == "all" else set(parse_id_ranges(args.people))
     reduced = args.participants != "all"
@@ -169,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
     taught = "the people's learner (2020 code)" if args.learner == "people" else "the protocol's learner"
-    print(f"## Fit targets: people ({people_label(compared)}) vs simulated ({scope}, calibrated profile, {taught})\n")
+    print(f"## Fit targets: people ({people_label(compared)}) vs simulated ({scope}, profile: {checked}, {taught})\n")
     exact = ceiling.for_comparison(fits, people_values)
     p_exact = {(r.task, r.target): r.resampled for r in exact.itertuples()}
     rows = [(r.task, r.target, cell(r.mean_people, r.sd_people, int(r.n_people)),
@@ -212,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     print(common.table(["task", "measure", "people", "simulated"], hrows))
     print("\nBC (simulated): not computed here (BC* needs `study analyze` on the simulated store).")
 
-    fit_record = json.loads(args.fit_json.read_text()) if args.fit_json.exists() else None
+    fit_record = json.loads(args.fit_json.read_text()) if args.fit_json and args.fit_json.exists() else None
     print("\n## The fit\n")
     if fit_record:
         s = fit_record["settings"]
@@ -225,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
                                    "trials", "of them resumed", "seconds (this run)"],
                                   [(x["name"], f"{x['loss']:.3f}", _chosen(x), x["trials"], x.get("resumed", 0),
                                     f"{x['seconds']:.0f}") for x in fit_record["studies"]]))
+    elif args.fit_json is None:
+        print(f"no fit record: {checked} was not fitted (--fit-json names one)")
     else:
         print(f"no fit record at {args.fit_json}")
     print("\nTimings on a shared 2-core machine.")
@@ -243,7 +256,9 @@ def main(argv: list[str] | None = None) -> int:
             bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores "
                                    f"({fit_record['seconds']:.0f} s)", fit_record["seconds"] < HOUR))
     common.write_json(args.out, {
-        "protocol": str(args.protocol.name), "learner": args.learner, "participants": args.participants,
+        "protocol": str(args.protocol.name), "profile": checked,
+        "fit_record": str(args.fit_json) if fit_record else None,
+        "learner": args.learner, "participants": args.participants,
         "people": compared,
         "reduced": reduced,
         "simulate_seconds": simulate_seconds, "fit_targets": json.loads(fits.to_json(orient="records")),

@@ -603,3 +603,27 @@ def test_the_acceptance_names_the_people_it_compares_with_and_refuses_people_it_
     record = json.loads((tmp_path / "b.json").read_text())
     assert record["people"] == [2] and {r["n_people"] for r in record["fit_targets"]} == {1}
     assert record["reduced"] is True
+
+
+def test_the_acceptance_reads_the_fit_record_of_the_profile_it_checks(
+        mini_people: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from benchmarks.calibration import main as acceptance
+
+    common = ["--legacy", str(MINI), "--data-dir", str(mini_people), "--protocol", str(DEMO), "--people", "2"]
+    acceptance([*common, "--profile", "keep", "--out", str(tmp_path / "own.json")])
+    out = capsys.readouterr().out
+    own = json.loads((tmp_path / "own.json").read_text())
+    name = load_protocol(DEMO).simulated.profile
+    assert f"profile: the protocol's own profile, {name}" in out.splitlines()[0]
+    assert own["profile"] == f"the protocol's own profile, {name}" and own["fit"] is None  # not the shipped fit's
+    assert not [b for b in own["bars"] if "within an hour" in b["text"]]
+    profile = tmp_path / "mine" / "fitted.yaml"
+    profile.parent.mkdir()
+    shutil.copy(ROOT / "protocols" / "calibrated-2020.yaml", profile)
+    record = json.loads((ROOT / "protocols" / "calibrated-2020.fit.json").read_text())
+    record["seconds"] = 123.0
+    (tmp_path / "mine" / "fitted.fit.json").write_text(json.dumps(record))
+    acceptance([*common, "--profile", str(profile), "--out", str(tmp_path / "mine.json")])
+    mine = json.loads((tmp_path / "mine.json").read_text())
+    assert mine["profile"] == "fitted.yaml" and mine["fit"]["seconds"] == 123.0
+    assert [b["met"] for b in mine["bars"] if "within an hour on 2 cores (123 s)" in b["text"]] == [True]
