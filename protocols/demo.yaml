@@ -84,25 +84,17 @@ questionnaire:
     scale: raw10
     pairwise: false
 
-# Simulated participants (`study simulate`): the profile "oracle", a human-like teacher per participant
-# drawn around the teacher defaults (tips/teachers/params.py), whose action-space keys come from an
-# expert controller's action. Each participant's values come from their seed.
-# The profile calibrated on the 2020 participants (`study calibrate --data DIR --out
-# protocols/calibrated-2020.yaml`; teachers that know only what a person can see, their spread
-# between people, a NASA-TLX model driven by what the person experienced) is selected with
+# Simulated participants (`study simulate`): the profile calibrated on the 2020 participants, as in
+# tips-corl2020.yaml (which says what it is and how far to trust it); "oracle" selects the earlier
+# teachers whose action-space keys come from an expert controller:
 #   simulated:
-#     profile: calibrated-2020.yaml
-# It is not the default yet: held against the people 34 of its 102 fit targets miss their bars (python -m
-# benchmarks.calibration): its teachers teach CartPole TIPS longer than the people did, teleoperate
-# CartPole (action space) and LunarLander (state space) worse, and the policies they teach learn far
-# less than the people's did.
+#     profile: oracle
+#     variation: {reaction_delay: [1, 3], feedback_probability: [0.7, 0.9], error_probability: [0.02, 0.08]}
+# Each participant's values come from their seed.
 simulated:
-  profile: oracle
-  teacher: {}                 # e.g. {reaction_delay: 2, feedback_probability: 0.8}
-  variation:
-    reaction_delay: [1, 3]    # in steps: 75 / 50 / 80 ms each (step_ms of each task)
-    feedback_probability: [0.7, 0.9]
-    error_probability: [0.02, 0.08]
+  profile: calibrated-2020.yaml
+  teacher: {}
+  variation: {}
   tlx: {}
 
 analysis:

@@ -130,25 +130,29 @@ questionnaire:
     scale: raw10                # the paper's 0..10 ratings (Appendix B); tlx100: 0..100 in steps of 5
     pairwise: false             # the paper used raw TLX, without the 15 pairwise weights
 
-# Simulated participants (`study simulate`): the profile "oracle", a human-like teacher per participant
-# drawn around the teacher defaults (tips/teachers/params.py), whose action-space keys come from an
-# expert controller's action. Each participant's values come from their seed.
-# The profile calibrated on the 2020 participants (`study calibrate --data DIR --out
-# protocols/calibrated-2020.yaml`; teachers that know only what a person can see, their spread
-# between people, a NASA-TLX model driven by what the person experienced) is selected with
+# Simulated participants (`study simulate`): the profile calibrated on the 2020 participants
+# (`study calibrate --data DIR --out protocols/calibrated-2020.yaml`): per task and feedback space one
+# teacher that knows only what a person can see, the same for teleoperation and corrective teaching in
+# that space, with its spread between people, and a NASA-TLX model driven by what the person
+# experienced. Each participant's values come from their seed. Held against the people it passes
+# about two thirds of its fit targets, and the policies its teachers teach learn far less than the
+# people's did (python -m benchmarks.calibration; the README's "Simulated participants"): use it to
+# pilot and test the pipeline, not to predict a study's outcome.
+# `teacher` and `variation` here apply over the profile's, for every task and space; leave them empty
+# to simulate the profile as it was fitted.
+# The earlier teachers (action-space keys from an expert controller, the COACH papers' simulated
+# teacher) stay available as the profile "oracle", e.g.
 #   simulated:
-#     profile: calibrated-2020.yaml
-# It is not the default yet: held against the people 34 of its 102 fit targets miss their bars (python -m
-# benchmarks.calibration): its teachers teach CartPole TIPS longer than the people did, teleoperate
-# CartPole (action space) and LunarLander (state space) worse, and the policies they teach learn far
-# less than the people's did.
+#     profile: oracle
+#     teacher: {}               # e.g. {reaction_delay: 2, feedback_probability: 0.8}
+#     variation:
+#       reaction_delay: [1, 3]  # in steps: 75 / 50 / 80 ms each (step_ms of each task)
+#       feedback_probability: [0.7, 0.9]
+#       error_probability: [0.02, 0.08]
 simulated:
-  profile: oracle
-  teacher: {}                 # e.g. {reaction_delay: 2, feedback_probability: 0.8}
-  variation:
-    reaction_delay: [1, 3]    # in steps: 75 / 50 / 80 ms each (step_ms of each task)
-    feedback_probability: [0.7, 0.9]
-    error_probability: [0.02, 0.08]
+  profile: calibrated-2020.yaml
+  teacher: {}
+  variation: {}
   tlx: {}
 
 analysis:

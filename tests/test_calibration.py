@@ -488,23 +488,31 @@ def test_the_perceived_action_teacher_needs_no_expert() -> None:
     assert not teacher.feedback(leaning_right, 1).given  # already pushing right: nothing to correct
 
 
-def test_the_shipped_protocols_use_the_oracle_profile_and_the_calibrated_one_is_selectable(tmp_path: Path) -> None:
+def test_the_shipped_protocols_use_the_calibrated_profile_as_fitted_and_the_oracle_one_is_selectable(
+        tmp_path: Path) -> None:
+    from benchmarks.calibration import with_profile
+
+    profile = ROOT / "protocols" / "calibrated-2020.yaml"
     for name in ("tips-corl2020.yaml", "demo.yaml"):
         protocol = load_protocol(ROOT / "protocols" / name)
-        assert protocol.simulated.profile == "oracle"
-        assert protocol.teacher_params(1, 3, "reacher", "action").action_model == "oracle"
-        assert 1 <= protocol.teacher_params(1, 3, "reacher", "state").reaction_delay <= 3
-    shutil.copy(ROOT / "protocols" / "calibrated-2020.yaml", tmp_path / "calibrated-2020.yaml")
+        assert protocol.simulated.profile == "calibrated-2020.yaml"
+        assert set(protocol.simulated.per_task) == {"cartpole", "reacher", "lunarlander"}
+        for task in ("cartpole", "reacher", "lunarlander"):
+            for space_name in ("state", "action"):
+                assert protocol.teacher_params(1, 3, task, space_name).action_model == "perceived"
+            assert protocol.simulated.tlx_values(task)  # a fitted TLX model per task
+        # nothing of the protocol's own over the profile: its teachers are the ones the fit simulated
+        as_fitted = load_protocol(with_profile(ROOT / "protocols" / name, profile, tmp_path / name))
+        for participant in protocol.participant_ids():
+            group = protocol.group_of(participant).task
+            assert protocol.space_teachers(participant, 3, group) == as_fitted.space_teachers(participant, 3, group)
     data = yaml.safe_load(DEMO.read_text())
-    data["simulated"] = {"profile": "calibrated-2020.yaml"}
-    path = tmp_path / "calibrated.yaml"
+    data["simulated"] = {"profile": "oracle", "variation": {"reaction_delay": [1, 3]}}
+    path = tmp_path / "oracle.yaml"
     path.write_text(yaml.safe_dump(data))
-    calibrated = load_protocol(path)
-    assert set(calibrated.simulated.per_task) == {"cartpole", "reacher", "lunarlander"}
-    for task in ("cartpole", "reacher", "lunarlander"):
-        for space_name in ("state", "action"):
-            assert calibrated.teacher_params(1, 3, task, space_name).action_model == "perceived"
-        assert calibrated.simulated.tlx_values(task)  # a fitted TLX model per task
+    oracle = load_protocol(path)
+    assert oracle.teacher_params(1, 3, "reacher", "action").action_model == "oracle"
+    assert {oracle.teacher_params(1, seed, "reacher", "state").reaction_delay for seed in range(30)} == {1, 2, 3}
 
 
 def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_data_it_was_fitted_on(
