@@ -15,8 +15,8 @@ restricts the sets, and the tables then say the run was reduced), and prints:
    evaluations with the t interval of the mean, TIPS better than D-COACH, learning curves (a set
    that stopped earlier keeps its last evaluation: "n carried"), BC;
 3. the fit's time, budget and seed (from the profile's ``.fit.json`` beside it, or ``--fit-json``); the
-   bar: under an hour. A profile with no fit record (``--profile keep`` with a hand-set profile, e.g.
-   the oracle teachers) has no such bar.
+   bar: under an hour. A profile with no fit record (``--profile oracle``: the earlier teachers,
+   `benchmarks.common.ORACLE_SIMULATED`) has no such bar.
 
     python -m benchmarks.calibration [--data-dir DIR] [--participants 1-8] [--workers 2] [--learner people]
                                      [--legacy FOLDER --people 6-8]
@@ -81,28 +81,6 @@ def measure_order(measure: str) -> tuple[int, str, int]:
     return (3, measure, 0)
 
 
-def with_profile(protocol: Path, profile: Path | None, directory: Path,
-                 learner: dict[str, dict[str, Any]] | None = None) -> Path:
-    """A copy of ``protocol`` whose simulated participants are ``profile`` (None: its own), written in
-    ``directory``; ``learner``: per task, settings laid over its groups' overrides (the learner the people
-    taught)."""
-    import shutil
-
-    import yaml
-
-    directory.mkdir(parents=True, exist_ok=True)
-    data = yaml.safe_load(protocol.read_text())
-    if profile is not None:
-        shutil.copy(profile, directory / profile.name)
-        data["simulated"] = {"profile": profile.name}
-    if learner:
-        for group in data["tasks"]:
-            group["overrides"] = {**group.get("overrides", {}), **learner.get(group["task"], {})}
-    path = directory / protocol.name
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
-
-
 def ceiling_summary(fits: Any, exact: Any) -> list[dict[str, Any]]:
     """Per kind of target and over all: targets, passes of the checked profile, an exact model's expected
     passes (both sources), the 90 % range of its count and its chance of passing every one."""
@@ -127,8 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--legacy", type=Path, default=common.legacy_2020())
     parser.add_argument("--fit-json", type=Path, default=None,
                         help="the fit's record (default: the profile's NAME.fit.json beside it)")
-    parser.add_argument("--profile", type=Path, default=ROOT / "protocols" / "calibrated-2020.yaml",
-                        help="the simulated-participant profile to check ('keep': the protocol's own)")
+    parser.add_argument("--profile", default=str(ROOT / "protocols" / "calibrated-2020.yaml"),
+                        help="the simulated-participant profile to check: a profile file, 'oracle' (the earlier "
+                             "teachers, benchmarks.common.ORACLE_SIMULATED) or 'keep' (the protocol's own)")
     parser.add_argument("--participants", default="all", help="the simulated sets: 'all' or ids like 1-8,12")
     parser.add_argument("--people", default="all",
                         help="the imported participants to compare with: 'all' or ids like 6-8 (held out)")
@@ -146,15 +125,21 @@ def main(argv: list[str] | None = None) -> int:
     from study.protocol import load_protocol, parse_id_ranges
     from study.simulation import simulate
 
-    profile = None if str(args.profile) == "keep" else args.profile
-    if args.fit_json is None and profile is not None:
-        args.fit_json = fit_record_of(profile)
+    profile: Path | str | None = {"keep": None, "oracle": "oracle"}.get(args.profile, Path(args.profile))
+    if profile is None:  # the protocol's own: a profile file's record lies beside it
+        own = load_protocol(args.protocol).simulated.profile
+        profile_file = None if own == "oracle" else args.protocol.parent / own
+        checked = f"the protocol's own profile, {own}"
+    else:
+        profile_file = profile if isinstance(profile, Path) else None
+        checked = profile.name if isinstance(profile, Path) else "oracle (the earlier teachers)"
+    if args.fit_json is None and profile_file is not None:
+        args.fit_json = fit_record_of(profile_file)
     learner = OLD_CODE_TASKS if args.learner == "people" else None
     if profile or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")
-        args.protocol = with_profile(args.protocol, profile, made, learner)
+        args.protocol = common.with_profile(args.protocol, profile, made, learner)
     protocol = load_protocol(args.protocol)
-    checked = profile.name if profile is not None else f"the protocol's own profile, {protocol.simulated.profile}"
     ids = protocol.participant_ids() if args.participants == "all" else parse_id_ranges(args.participants)
     persons = None if args.people == "all" else set(parse_id_ranges(args.people))
     reduced = args.participants != "all"

@@ -171,3 +171,40 @@ class LocalRayHead:
                 self.process.wait(10)
         self.log.close()
         shutil.rmtree(self.temp, ignore_errors=True)
+
+
+# The simulated participants the shipped protocols had before the calibrated profile: the oracle
+# teachers (action-space keys from an expert controller) varied between participants around the
+# teacher defaults, as protocols/tips-corl2020.yaml's comment shows.
+ORACLE_SIMULATED: dict[str, Any] = {
+    "profile": "oracle", "teacher": {}, "tlx": {},
+    "variation": {"reaction_delay": [1, 3], "feedback_probability": [0.7, 0.9], "error_probability": [0.02, 0.08]}}
+
+
+def with_profile(protocol: Path, profile: Path | str | None, directory: Path,
+                 learner: dict[str, dict[str, Any]] | None = None) -> Path:
+    """A copy of ``protocol`` whose simulated participants are ``profile`` (a profile file, copied beside it;
+    ``"oracle"``: `ORACLE_SIMULATED`; None: the protocol's own), written in ``directory``; ``learner``: per
+    task, settings laid over its groups' overrides (the learner the people taught)."""
+    import shutil
+
+    import yaml
+
+    directory.mkdir(parents=True, exist_ok=True)
+    data = yaml.safe_load(protocol.read_text())
+    if profile == "oracle":
+        data["simulated"] = dict(ORACLE_SIMULATED)
+    elif profile is not None:
+        profile = Path(profile)
+        shutil.copy(profile, directory / profile.name)
+        data["simulated"] = {"profile": profile.name}
+    elif data.get("simulated", {}).get("profile", "oracle") != "oracle":  # its own profile file goes with it
+        own = Path(data["simulated"]["profile"])
+        shutil.copy(own if own.is_absolute() else protocol.parent / own, directory / own.name)
+        data["simulated"]["profile"] = own.name
+    if learner:
+        for group in data["tasks"]:
+            group["overrides"] = {**group.get("overrides", {}), **learner.get(group["task"], {})}
+    path = directory / protocol.name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path

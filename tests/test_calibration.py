@@ -490,7 +490,7 @@ def test_the_perceived_action_teacher_needs_no_expert() -> None:
 
 def test_the_shipped_protocols_use_the_calibrated_profile_as_fitted_and_the_oracle_one_is_selectable(
         tmp_path: Path) -> None:
-    from benchmarks.calibration import with_profile
+    from benchmarks.common import with_profile
 
     profile = ROOT / "protocols" / "calibrated-2020.yaml"
     for name in ("tips-corl2020.yaml", "demo.yaml"):
@@ -563,7 +563,7 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
 
 
 def test_the_acceptance_can_simulate_the_learner_the_people_taught(tmp_path: Path) -> None:
-    from benchmarks.calibration import with_profile
+    from benchmarks.common import with_profile
     from study.importers.tips2020 import OLD_CODE_TASKS
 
     made = with_profile(DEMO, ROOT / "protocols" / "calibrated-2020.yaml", tmp_path / "made", OLD_CODE_TASKS)
@@ -618,13 +618,15 @@ def test_the_acceptance_reads_the_fit_record_of_the_profile_it_checks(
     from benchmarks.calibration import main as acceptance
 
     common = ["--legacy", str(MINI), "--data-dir", str(mini_people), "--protocol", str(DEMO), "--people", "2"]
+    acceptance([*common, "--profile", "oracle", "--out", str(tmp_path / "oracle.json")])
+    assert "profile: oracle (the earlier teachers)" in capsys.readouterr().out.splitlines()[0]
+    oracle = json.loads((tmp_path / "oracle.json").read_text())
+    assert oracle["profile"] == "oracle (the earlier teachers)" and oracle["fit"] is None  # not the shipped fit's
+    assert not [b for b in oracle["bars"] if "within an hour" in b["text"]]
     acceptance([*common, "--profile", "keep", "--out", str(tmp_path / "own.json")])
-    out = capsys.readouterr().out
     own = json.loads((tmp_path / "own.json").read_text())
-    name = load_protocol(DEMO).simulated.profile
-    assert f"profile: the protocol's own profile, {name}" in out.splitlines()[0]
-    assert own["profile"] == f"the protocol's own profile, {name}" and own["fit"] is None  # not the shipped fit's
-    assert not [b for b in own["bars"] if "within an hour" in b["text"]]
+    shipped = json.loads((ROOT / "protocols" / "calibrated-2020.fit.json").read_text())
+    assert own["profile"] == "the protocol's own profile, calibrated-2020.yaml" and own["fit"] == shipped
     profile = tmp_path / "mine" / "fitted.yaml"
     profile.parent.mkdir()
     shutil.copy(ROOT / "protocols" / "calibrated-2020.yaml", profile)
