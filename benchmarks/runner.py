@@ -24,11 +24,12 @@
    minutes apart (not bars); and a 95 % interval of the bar's ratio over the sets (a paired
    bootstrap within each task), which says how much of a difference from the bar the sets'
    spread can explain. Database size per set; bar: the whole
-   study in at most 150 s on 2 workers of the process pool;
+   study in at most 150 s on 2 workers of the process pool (set for the earlier teachers,
+   ``--profile oracle``; the calibrated ones teach Reacher and LunarLander to the 50-episode cap);
 4. every run's stored data (every table without clock columns) equal to the first one's, the
    side-by-side store's too.
 
-    python -m benchmarks.runner [--protocol protocols/tips-corl2020.yaml] [--workers 1,2]
+    python -m benchmarks.runner [--protocol protocols/tips-corl2020.yaml] [--profile keep|oracle|FILE] [--workers 1,2]
                                 [--executors process,ray] [--runs process:1,process:2,ray:2] [--repeats 2]
 
 Exits 1 when a bar fails: the ratio, the wall time, equal data for every run, the replay matching
@@ -163,6 +164,9 @@ def bare_participant(protocol, pid: int, stored: dict[str, list[float]], task_na
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
+    parser.add_argument("--profile", default="keep",
+                        help="the simulated participants: 'keep' (the protocol's own), 'oracle' (the earlier "
+                             "teachers, benchmarks.common.ORACLE_SIMULATED) or a profile file")
     parser.add_argument("--workers", default="1,2")
     parser.add_argument("--executors", default="process,ray", help="comma-separated: process, ray")
     parser.add_argument("--runs", help="instead of every executor x worker count: e.g. process:1,process:2,ray:2")
@@ -174,8 +178,11 @@ def main() -> int:
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, not {args.repeats}")
     common.single_thread()
-    protocol = load_protocol(args.protocol)
     base = args.keep or Path(tempfile.mkdtemp(prefix="study-bench-"))
+    if args.profile != "keep":
+        profile = "oracle" if args.profile == "oracle" else Path(args.profile)
+        args.protocol = common.with_profile(args.protocol, profile, base / "protocol")
+    protocol = load_protocol(args.protocol)
     timings: dict[tuple[str, int], float] = {}
     runs = ([(e, int(w)) for e, w in (r.split(":") for r in args.runs.split(","))] if args.runs else
             [(e, int(w)) for e in args.executors.split(",") for w in args.workers.split(",")])
@@ -264,11 +271,13 @@ def main() -> int:
                                f"start) = {ratio:.4f} <= {GOAL}", ratio <= GOAL))
     if ("process", 2) in timings:
         wall = timings[("process", 2)]
-        bars.append(common.Bar(f"whole study on 2 workers (process pool) {wall:.0f} s <= {WALL_GOAL_S:.0f} s",
+        bars.append(common.Bar(f"whole study on 2 workers (process pool, profile {protocol.simulated.profile}) "
+                               f"{wall:.0f} s <= {WALL_GOAL_S:.0f} s",
                                wall <= WALL_GOAL_S))
     print()
     code = common.exit_code(bars)
-    common.write_json(args.out, {"protocol": str(args.protocol), "sets": n, "steps": steps,
+    common.write_json(args.out, {"protocol": str(args.protocol), "profile": protocol.simulated.profile,
+                                 "sets": n, "steps": steps,
                                  "simulate_seconds": {f"{e}-{w}": t for (e, w), t in timings.items()},
                                  "bare_seconds": bare, "runner_set_seconds": runner_sets,
                                  "simulate_around_sets_seconds": around, "bare_start_seconds": bare_start,
