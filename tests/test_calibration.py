@@ -506,11 +506,7 @@ def test_the_shipped_protocols_use_the_calibrated_profile_as_fitted_and_the_orac
         for participant in protocol.participant_ids():
             group = protocol.group_of(participant).task
             assert protocol.space_teachers(participant, 3, group) == as_fitted.space_teachers(participant, 3, group)
-    data = yaml.safe_load(DEMO.read_text())
-    data["simulated"] = {"profile": "oracle", "variation": {"reaction_delay": [1, 3]}}
-    path = tmp_path / "oracle.yaml"
-    path.write_text(yaml.safe_dump(data))
-    oracle = load_protocol(path)
+    oracle = load_protocol(with_profile(DEMO, "oracle", tmp_path / "oracle"))  # the earlier teachers
     assert oracle.teacher_params(1, 3, "reacher", "action").action_model == "oracle"
     assert {oracle.teacher_params(1, seed, "reacher", "state").reaction_delay for seed in range(30)} == {1, 2, 3}
 
