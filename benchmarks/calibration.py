@@ -69,6 +69,18 @@ def fit_record_of(profile: Path) -> Path:
     return profile.with_suffix(".fit.json")
 
 
+def not_default_size(settings: dict[str, Any]) -> str:
+    """The settings of a fit's record that make its size differ from `study calibrate`'s defaults, as
+    ``name=value`` text ('' when it is the default size)."""
+    import dataclasses
+
+    from analysis.calibration.fit import Settings
+
+    default = Settings()
+    sizes = [f.name for f in dataclasses.fields(Settings) if f.name not in ("seed", "workers")]
+    return ", ".join(f"{k}={settings[k]}" for k in sizes if k in settings and settings[k] != getattr(default, k))
+
+
 def measure_order(measure: str) -> tuple[int, str, int]:
     """Finals first, then TIPS vs D-COACH, the curves by episode, BC."""
     if measure.endswith(" final"):
@@ -233,7 +245,11 @@ def main(argv: list[str] | None = None) -> int:
             for r in fits.itertuples()]
     if fit_record:
         resumed = sum(x.get("resumed", 0) for x in fit_record["studies"])
-        if resumed:  # the trials run before are not in the time: it cannot pass for a whole fit's
+        other = not_default_size(fit_record["settings"])
+        if other:  # a bigger (or smaller) fit's time says nothing about the default's
+            bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores: not measured, this fit's "
+                                   f"size was not the default ({other}; {fit_record['seconds']:.0f} s)", False))
+        elif resumed:  # the trials run before are not in the time: it cannot pass for a whole fit's
             bars.append(common.Bar(f"fit at the default budget within an hour on 2 cores: not measured, {resumed} "
                                    f"of its trials ran before the recorded {fit_record['seconds']:.0f} s (a resumed "
                                    "fit; fit afresh to time it)", False))

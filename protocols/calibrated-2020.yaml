@@ -1,6 +1,6 @@
 # Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).
 # Data: /tmp/s25/people (cartpole 5 sets, reacher 4 sets, lunarlander 2 sets): tips2020 import of /work/shared/legacy-2020, files sha256 05f83e1dfdd8dd28.
-# Fit targets only: teleoperation returns and keys (agreement with the perceived rule) per space,
+# Fit targets only: teleoperation returns and keys (agreement with the perceived rule, its lag) per space,
 # episodes taught and feedback rates per method,
 # NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning
 # curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same
@@ -10,29 +10,29 @@ calibration:
   settings:
     budget: 48
     seed: 0
-    people: 4
-    people_teaching: 3
+    people: 8
+    people_teaching: 6
     teleop_episodes: null
     perception_teleop_episodes: 3
     horizon: null
     workers: 2
     select: 3
     select_people: 6
-  seconds: 3086.8
+  seconds: 1888.9
   storage: calibrated-2020.optuna.db
   loss:
-    cartpole/perception/state: 0.6862
-    cartpole/perception/action: 2.1952
-    reacher/perception/state: 1.476
-    reacher/perception/action: 2.195
-    lunarlander/perception/state: 7.9831
-    lunarlander/perception/action: 7.8446
-    cartpole/teaching/tips: 3.8166
-    cartpole/teaching/dcoach: 2.632
-    reacher/teaching/tips: 2.7738
-    reacher/teaching/dcoach: 3.431
-    lunarlander/teaching/tips: 17.0547
-    lunarlander/teaching/dcoach: 25.8245
+    cartpole/perception/state: 3.4962
+    cartpole/perception/action: 3.8386
+    reacher/perception/state: 1.473
+    reacher/perception/action: 1.2728
+    lunarlander/perception/state: 9.8271
+    lunarlander/perception/action: 1.3299
+    cartpole/teaching/tips: 6.4498
+    cartpole/teaching/dcoach: 6.503
+    reacher/teaching/tips: 4.1377
+    reacher/teaching/dcoach: 2.3692
+    lunarlander/teaching/tips: 11.2661
+    lunarlander/teaching/dcoach: 17.7676
   trials:
     cartpole/perception/state: 48
     cartpole/perception/action: 48
@@ -62,54 +62,54 @@ tasks:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 10
-        dead_band_scale: 2.004
-        feedback_probability: 0.8159
-        error_probability: 0.009
+        reaction_delay: 1
+        dead_band_scale: 2.1847
+        feedback_probability: 0.551
+        error_probability: 0.0804
         decision_interval: 2
-        press_steps: 5
-        engagement: 0.7759
-        fatigue: 0.0927
-        thinning: 0.9381
-        min_episodes: 4
-        patience: 15
-        satisfied_return: 1.065
-        satisfied_episodes: 2
+        press_steps: 7
+        engagement: 0.4775
+        fatigue: 0.0167
+        thinning: 0.8844
+        min_episodes: 32
+        patience: 8
+        satisfied_return: 0.3386
+        satisfied_episodes: 4
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 5
-        - 10
+        - 0
+        - 2
         dead_band_scale:
-        - 0.9528
-        - 3.0553
+        - 0.2924
+        - 4.077
         feedback_probability:
-        - 0.3879
+        - 0.2
         - 1.0
         error_probability:
-        - 0.0043
-        - 0.0137
+        - 0.0108
+        - 0.15
         engagement:
-        - 0.3689
-        - 1.0
+        - 0.0639
+        - 0.8911
         min_episodes:
-        - 1
-        - 7
+        - 14
+        - 50
         patience:
-        - 2
-        - 28
+        - 4
+        - 12
         teleop_episodes:
         - 1
         - 44
     action:
       teacher:
         action_model: perceived
-        reaction_delay: 7
-        dead_band_scale: 3.1305
-        feedback_probability: 0.963
-        error_probability: 0.0713
-        decision_interval: 1
-        press_steps: 7
+        reaction_delay: 0
+        dead_band_scale: 0.3617
+        feedback_probability: 0.5061
+        error_probability: 0.0148
+        decision_interval: 2
+        press_steps: 6
         engagement: 1.0
         fatigue: 0.0
         thinning: 0.5
@@ -119,20 +119,17 @@ tasks:
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
-        reaction_delay:
-        - 2
-        - 10
         dead_band_scale:
-        - 0.9006
-        - 5.3604
+        - 0.3403
+        - 0.3831
         feedback_probability:
-        - 0.2771
-        - 1.0
+        - 0.4761
+        - 0.536
         error_probability:
-        - 0.0205
-        - 0.1221
+        - 0.0139
+        - 0.0156
         engagement:
-        - 0.2877
+        - 0.9409
         - 1.0
         min_episodes:
         - 2
@@ -145,19 +142,19 @@ tasks:
         - 25
     tlx:
       base:
-        mental: 0.1514
-        physical: 0.0303
-        temporal: 0.0862
+        mental: 0.0826
+        physical: 0.023
+        temporal: 0.0668
         performance: 0.0
-        effort: 0.0678
+        effort: 0.0605
         frustration: 0.1757
-      feedback_weight: 0.6936
+      feedback_weight: 0.8541
       performance_weight: 0.4383
-      duration_weight: 0.041
+      duration_weight: 0.0
       error_weight: 0.0
-      time_weight: 0.4679
+      time_weight: 0.0586
       participant_sd: 0.1009
-      noise_sd: 0.1348
+      noise_sd: 0.1341
   reacher:
     state:
       teacher:
@@ -166,32 +163,32 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 7
-        dead_band_scale: 0.2934
-        feedback_probability: 0.89
-        error_probability: 0.0179
-        decision_interval: 8
-        press_steps: 5
-        engagement: 0.087
-        fatigue: 0.0811
-        thinning: 0.6708
+        reaction_delay: 9
+        dead_band_scale: 0.7145
+        feedback_probability: 0.881
+        error_probability: 0.0819
+        decision_interval: 7
+        press_steps: 6
+        engagement: 0.0378
+        fatigue: 0.0175
+        thinning: 0.4631
         teleop_episodes: 6
       variation:
         reaction_delay:
-        - 2
+        - 1
         - 10
         dead_band_scale:
         - 0.25
-        - 0.497
+        - 1.3268
         feedback_probability:
-        - 0.2726
+        - 0.2
         - 1.0
         error_probability:
-        - 0.0055
-        - 0.0303
+        - 0.0117
+        - 0.1521
         engagement:
-        - 0.0266
-        - 0.1473
+        - 0.02
+        - 0.0702
         teleop_episodes:
         - 3
         - 8
@@ -202,50 +199,47 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 1
-        dead_band_scale: 6.2429
-        feedback_probability: 0.2883
-        error_probability: 0.0461
-        decision_interval: 2
-        press_steps: 3
-        engagement: 0.3004
-        fatigue: 0.0539
-        thinning: 0.3855
+        reaction_delay: 0
+        dead_band_scale: 5.9739
+        feedback_probability: 0.3324
+        error_probability: 0.018
+        decision_interval: 4
+        press_steps: 4
+        engagement: 0.5879
+        fatigue: 0.0971
+        thinning: 0.5807
         teleop_episodes: 7
       variation:
-        reaction_delay:
-        - 0
-        - 2
         dead_band_scale:
-        - 2.3354
+        - 1.6811
         - 8.0
         feedback_probability:
         - 0.2
-        - 0.4688
+        - 0.5712
         error_probability:
-        - 0.0172
-        - 0.075
+        - 0.0051
+        - 0.0309
         engagement:
-        - 0.1124
-        - 0.4884
+        - 0.1655
+        - 1.0
         teleop_episodes:
         - 5
         - 8
     tlx:
       base:
-        mental: 0.5075
-        physical: 0.4181
-        temporal: 0.3743
+        mental: 0.513
+        physical: 0.4314
+        temporal: 0.3876
         performance: 0.0
-        effort: 0.4181
+        effort: 0.4314
         frustration: 0.2087
-      feedback_weight: 0.4026
+      feedback_weight: 0.4509
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.0888
+      time_weight: 0.082
       participant_sd: 0.0951
-      noise_sd: 0.1669
+      noise_sd: 0.1653
   lunarlander:
     state:
       teacher:
@@ -255,31 +249,31 @@ tasks:
         satisfied_return: 10.0
         satisfied_episodes: 1
         reaction_delay: 3
-        dead_band_scale: 7.7736
-        feedback_probability: 0.7104
-        error_probability: 0.1622
+        dead_band_scale: 4.7201
+        feedback_probability: 0.928
+        error_probability: 0.1068
         decision_interval: 1
-        press_steps: 5
-        engagement: 0.3622
-        fatigue: 0.0095
-        thinning: 0.6665
+        press_steps: 4
+        engagement: 0.3691
+        fatigue: 0.0131
+        thinning: 0.48
         teleop_episodes: 19
       variation:
         reaction_delay:
         - 1
         - 5
         dead_band_scale:
-        - 2.5895
-        - 8.0
+        - 2.3596
+        - 7.0805
         feedback_probability:
-        - 0.2367
+        - 0.4639
         - 1.0
         error_probability:
-        - 0.054
-        - 0.2704
+        - 0.0534
+        - 0.1602
         engagement:
-        - 0.1207
-        - 0.6037
+        - 0.1845
+        - 0.5536
         teleop_episodes:
         - 17
         - 21
@@ -290,44 +284,44 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 1
-        dead_band_scale: 1.2018
-        feedback_probability: 0.7737
-        error_probability: 0.1029
-        decision_interval: 3
-        press_steps: 9
-        engagement: 0.4857
-        fatigue: 0.0463
-        thinning: 0.4686
+        reaction_delay: 3
+        dead_band_scale: 2.0099
+        feedback_probability: 0.7593
+        error_probability: 0.0353
+        decision_interval: 6
+        press_steps: 7
+        engagement: 0.434
+        fatigue: 0.0008
+        thinning: 0.2634
         teleop_episodes: 18
       variation:
         dead_band_scale:
-        - 0.9637
-        - 1.44
+        - 1.7816
+        - 2.2382
         feedback_probability:
-        - 0.6204
-        - 0.9271
+        - 0.6731
+        - 0.8455
         error_probability:
-        - 0.0825
-        - 0.1233
+        - 0.0313
+        - 0.0393
         engagement:
-        - 0.3895
-        - 0.582
+        - 0.3847
+        - 0.4833
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.6834
-        physical: 0.527
-        temporal: 0.402
+        mental: 0.6843
+        physical: 0.6308
+        temporal: 0.5058
         performance: 0.1944
-        effort: 0.527
+        effort: 0.6308
         frustration: 0.6194
-      feedback_weight: 0.2027
+      feedback_weight: 0.2039
       performance_weight: 0.1257
       duration_weight: 0.0
       error_weight: 0.0
-      time_weight: 0.2034
+      time_weight: 0.0575
       participant_sd: 0.109
-      noise_sd: 0.1247
+      noise_sd: 0.1252

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -628,8 +629,16 @@ def test_the_acceptance_reads_the_fit_record_of_the_profile_it_checks(
     shutil.copy(ROOT / "protocols" / "calibrated-2020.yaml", profile)
     record = json.loads((ROOT / "protocols" / "calibrated-2020.fit.json").read_text())
     record["seconds"] = 123.0
+    record["settings"] = {**record["settings"], **dataclasses.asdict(fit.Settings()), "workers": 2}
     (tmp_path / "mine" / "fitted.fit.json").write_text(json.dumps(record))
     acceptance([*common, "--profile", str(profile), "--out", str(tmp_path / "mine.json")])
     mine = json.loads((tmp_path / "mine.json").read_text())
     assert mine["profile"] == "fitted.yaml" and mine["fit"]["seconds"] == 123.0
     assert [b["met"] for b in mine["bars"] if "within an hour on 2 cores (123 s)" in b["text"]] == [True]
+    record["settings"]["people_teaching"] = fit.Settings().people_teaching + 3  # a bigger fit: not the default's time
+    (tmp_path / "mine" / "fitted.fit.json").write_text(json.dumps(record))
+    acceptance([*common, "--profile", str(profile), "--out", str(tmp_path / "bigger.json")])
+    bigger = json.loads((tmp_path / "bigger.json").read_text())
+    hour = [b for b in bigger["bars"] if "within an hour" in b["text"]]
+    assert len(hour) == 1 and not hour[0]["met"]
+    assert f"people_teaching={fit.Settings().people_teaching + 3}; 123 s" in hour[0]["text"]
