@@ -91,7 +91,7 @@ METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 class Settings:
     """The size of the fit. ``budget``: Optuna trials per study (4 studies per task)."""
 
-    budget: int = 48  # 51-65 min on 2 cores for the 2020 store (5 people, 3 tasks) as the machine's speed varies
+    budget: int = 48  # 18-65 min on 2 cores for the 2020 store (5 people, 3 tasks) as the machine's speed varies
     seed: int = 0
     people: int = 4  # simulated people per trial of a perception study, and of the check simulation
     people_teaching: int = 3  # simulated people per trial of a teaching study
