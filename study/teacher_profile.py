@@ -5,7 +5,7 @@ A protocol's ``simulated`` section names a profile:
 - ``profile: oracle`` (the default): every simulated teacher is ``simulated.teacher`` with the
   ``variation`` drawn per participant; action-space teachers follow the expert controller's action
   (the COACH papers' simulated teacher);
-- ``profile: <file>.yaml``: a profile file, relative to the protocol file (e.g. the one
+- ``profile: <file>.yaml``: a profile file, relative to the protocol file or absolute (e.g. the one
   ``study calibrate`` writes). It holds, per task, one teacher for each feedback space - the same
   perception and motor parameters for teleoperation and for corrective teaching in that space -
   with their spread between people, the NASA-TLX response model, and how it was fitted.
@@ -210,10 +210,11 @@ def expand(data: dict[str, Any], protocol_path: str | None, source: str) -> dict
     name = simulated.get("profile", ORACLE)
     if not isinstance(name, str) or name == ORACLE or "per_task" in simulated:
         return data
-    if protocol_path is None:
+    if protocol_path is None and not Path(name).is_absolute():
         raise ProtocolError([Issue("simulated.profile", f"profile file {name!r} can only be read for a protocol "
-                                                        "file (its path is relative to the protocol)", source)])
-    content = load_profile(Path(protocol_path).parent / name)
+                                                        "file (its path is relative to the protocol) or as an "
+                                                        "absolute path", source)])
+    content = load_profile(Path(name) if Path(name).is_absolute() else Path(str(protocol_path)).parent / name)
     expanded = dict(simulated)
     expanded["per_task"] = content.get("tasks", {})
     expanded["calibration"] = content.get("calibration", {})

@@ -50,6 +50,15 @@ def protocol_with(tmp_path: Path, profile: dict | None) -> Path:
     return path
 
 
+def test_a_protocol_text_reads_its_profile_file_by_an_absolute_path_only(tmp_path: Path) -> None:
+    text = protocol_with(tmp_path, PROFILE).read_text()
+    with pytest.raises(ProtocolError, match="'p.yaml' can only be read for a protocol file .* or as an absolute"):
+        parse_protocol(text)
+    absolute = parse_protocol(text.replace("profile: p.yaml", f"profile: {tmp_path / 'p.yaml'}"))
+    assert absolute.simulated.per_task.keys() == load_protocol(tmp_path / "proto.yaml").simulated.per_task.keys()
+    assert absolute.teacher_params(1, 11, "cartpole", "state").reaction_delay == 4
+
+
 def test_a_profile_file_gives_each_task_and_space_its_teacher_and_the_store_keeps_it_inline(tmp_path: Path) -> None:
     protocol = load_protocol(protocol_with(tmp_path, PROFILE))
     state = protocol.teacher_params(1, 11, "cartpole", "state")
