@@ -24,7 +24,7 @@ from analysis.baselines import (
     demonstrations,
     successful_episodes,
 )
-from benchmarks.common import LocalRayHead
+from benchmarks.common import ORACLE_SIMULATED, LocalRayHead
 from study.executors import ray_available
 from study.protocol import load_protocol
 from study.tables import load_tables
@@ -179,9 +179,10 @@ def fingerprint(data: Path) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory: pytest.TempPathFactory):
-    """A tiny CartPole study of 2 simulated participants, its tables, and the data's fingerprint."""
+    """A tiny CartPole study of 2 simulated participants, its tables, and the data's fingerprint. The
+    oracle teachers teleoperate every episode to success, which the tests below count on."""
     root = tmp_path_factory.mktemp("baselines")
-    protocol_path = small_protocol(root, participants=2, episodes=2)
+    protocol_path = small_protocol(root, participants=2, episodes=2, simulated=ORACLE_SIMULATED)
     data = root / "data"
     study("simulate", "--protocol", str(protocol_path), "--data-dir", str(data), "--workers", "2")
     protocol = load_protocol(protocol_path)
