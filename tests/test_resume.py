@@ -56,6 +56,17 @@ def die_at(phase: str, protocol: Path) -> int:
             "condition_ended": 3}[phase]
 
 
+def mid_first_learning_episode(protocol: Path, reference: Path) -> int:
+    """The number of steps the reference run took up to halfway through its first learning episode."""
+    p = load_protocol(protocol)
+    learning = [c.id for c in p.conditions if c.method in ("tips", "dcoach")]
+    db = sqlite3.connect(f"file:{reference / 'study.db'}?mode=ro", uri=True)
+    episodes = db.execute("SELECT condition, length FROM episodes WHERE status = 'completed' ORDER BY id").fetchall()
+    db.close()
+    first = next(i for i, (condition, _) in enumerate(episodes) if condition in learning)
+    return sum(length for _, length in episodes[:first]) + max(1, episodes[first][1] // 2)
+
+
 def run_killed(protocol: Path, data: Path, die_at_spec: str, **env: str) -> list[str]:
     """Participant 1 through the real CLI into ``data``, SIGKILLed at ``die_at_spec`` (PHASE:N);
     returns the command's arguments, to resume it with."""
@@ -72,8 +83,11 @@ def test_a_run_killed_at_any_phase_resumes_to_the_uninterrupted_data(
         clean: tuple[Path, Path], tmp_path: Path, phase: str) -> None:
     protocol, reference = clean
     data = tmp_path / "killed"
-    # steps are flushed within CartPole's short episodes too
-    args = run_killed(protocol, data, f"{phase}:{die_at(phase, protocol)}", STUDY_FLUSH_SECONDS="0.02")
+    if phase == "steps_flushed":  # every step flushed: die halfway through the first learning episode
+        at, flush = mid_first_learning_episode(protocol, reference), "0"
+    else:  # steps are flushed within CartPole's short episodes too
+        at, flush = die_at(phase, protocol), "0.02"
+    args = run_killed(protocol, data, f"{phase}:{at}", STUDY_FLUSH_SECONDS=flush)
     study(*args)
     assert_same_data(reference, data)
     db = sqlite3.connect(f"file:{data / 'study.db'}?mode=ro", uri=True)
