@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -53,6 +54,27 @@ class Cohort:
                 "people teach or how much workload they feel.")
 
 
+def profile_sentence(protocol: Protocol) -> str:
+    """Which simulated participants the protocol's profile makes, and what they were (or were not) fitted to."""
+    simulated = protocol.simulated
+    if simulated.profile == "oracle":
+        return ("Their teachers were the platform's oracle profile: their keys follow an expert controller's intent "
+                "(in action space its action, which no person watching has), with delays and lapses drawn per "
+                "participant; they were not calibrated on people.")
+    fit = simulated.calibration
+    if not fit:
+        return f"Their teachers came from the profile file {Path(simulated.profile).name}."
+    sets = fit.get("sets", {})
+    people = ", ".join(f"{task} {n}" for task, n in sets.items())
+    sources = "; ".join(f"{i.get('format')} import of {i.get('source')}, files sha256 "
+                        f"{str(i.get('files_sha256'))[:16]}" for i in fit.get("imports", []))
+    return (f"Their teachers came from the profile {Path(simulated.profile).name}, fitted by study calibrate on sets "
+            f"of people ({people or 'sets not recorded'}{'; ' + sources if sources else ''}) to their teleoperation, "
+            "feedback rates, episodes taught and NASA-TLX ratings only. What the simulated teachers' policies learn "
+            "was never fitted: it is the profile's prediction, whose agreement with people is checked by the "
+            "calibration benchmark (python -m benchmarks.calibration), not assumed here.")
+
+
 def _p(x: float) -> str:
     return "< .001" if x < 0.001 else st.format_number(x, bounded=True, digits=3)
 
@@ -63,7 +85,7 @@ def _p(x: float) -> str:
 def methods_text(protocol: Protocol, seed: int, baseline_note: str, results: Sequence[st.TestResult] = (),
                  cohort: Cohort | None = None) -> list[str]:
     """The Methods: who took part, what was measured, how it was tested, what each family can show."""
-    paragraphs = [cohort.caveat()] if cohort is not None and cohort.caveat() else []
+    paragraphs = [cohort.caveat() + " " + profile_sentence(protocol)] if cohort is not None and cohort.caveat() else []
     paragraphs += [_measures_paragraph(protocol, baseline_note), _tests_paragraph(seed), _intervals_paragraph()]
     floor = _floor_paragraph(results)
     return paragraphs + ([floor] if floor else [])

@@ -154,10 +154,23 @@ def test_the_text_says_what_the_tests_can_show_and_that_the_participants_were_si
     method_part, results_part = methods.split("Results", 1)[0], methods.rsplit("Results", 1)[1]
     for part in (method_part, results_part):
         assert "All 4 participants were simulated" in part
+    # the demo's teachers: the calibrated profile, named with the people it was fitted on
+    assert "Their teachers came from the profile calibrated-2020.yaml, fitted by study calibrate" in method_part
+    assert "cartpole 5, reacher 4, lunarlander 2" in method_part and "was never fitted" in method_part
     assert "the smallest achievable p is" in method_part and ".125 for a Wilcoxon test of N = 4 pairs" in method_part
     assert "no evidence of a difference (N = 4" in results_part
     assert "no significant" not in methods and "did not differ significantly" not in methods
     assert "Kendall's W" in methods and "statistic T" in methods
+
+
+def test_the_methods_name_the_oracle_profile_as_not_calibrated(tmp_path: Path) -> None:
+    from analysis.report_text import profile_sentence
+    from benchmarks.common import with_profile
+    from study.protocol import load_protocol
+
+    oracle = load_protocol(with_profile(write_protocol(tmp_path / "p.yaml"), "oracle", tmp_path / "oracle"))
+    assert profile_sentence(oracle).startswith("Their teachers were the platform's oracle profile")
+    assert "not calibrated on people" in profile_sentence(oracle)
 
 
 def test_tables_keep_their_columns_and_one_condition_order(report) -> None:
