@@ -7,9 +7,10 @@
 # Measured on the project's 2-core machine: `study simulate --protocol protocols/demo.yaml
 # --workers 2` ran all 12 participants (4 conditions x 6 episodes + 1 practice each) in 77 s.
 # Per participant on one core (tips.rollout.teach): CartPole ~6 s, Reacher ~12 s, LunarLander
-# ~15 s; drop the LunarLander group for an even faster demo. With the calibrated profile the demo
-# does the same work: 273 s against 277 s for the earlier teachers, run one after the other on the
-# same machine while it was shared (load average ~11 on 2 cores).
+# ~15 s; drop the LunarLander group for an even faster demo. With the calibrated profile (now the
+# default) the demo does the same work: 273 s against 277 s for the oracle teachers, run one after the
+# other on that machine while it was shared (load average ~11 on 2 cores); on a faster 2-core machine
+# 12 s against 15 s, and `study analyze` of it 33 s (BC* and GAIL* 27 s of that).
 
 name: demo
 description: >-
