@@ -50,6 +50,16 @@ CHECKPOINTS = (5, 10, 20, 50)
 ROOT = Path(__file__).resolve().parents[1]
 
 
+PAPER_TASKS = ("cartpole", "reacher", "lunarlander")
+
+
+def protocol_tasks(protocol_path: Path) -> list[str]:
+    """The protocol's tasks, in its order."""
+    from study.protocol import load_protocol
+
+    return list(dict.fromkeys(g.task for g in load_protocol(protocol_path).tasks))
+
+
 def teacher_of(protocol_path: str | None, name: str, method: str, seed: int) -> Any:
     """The teacher of run ``seed``: the protocol's ``seed``-th participant of the task (None: the default)."""
     if protocol_path is None:
@@ -157,7 +167,8 @@ def summarise(results: list[dict], episodes: int, people: dict | None = None,
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--tasks", default=None,
+                        help="comma-separated (default: the protocol's tasks; with --oracle: the paper's three)")
     parser.add_argument("--methods", default="tips,dcoach")
     parser.add_argument("--seeds", type=int, default=8)
     parser.add_argument("--episodes", type=int, default=50)
@@ -178,6 +189,13 @@ def main() -> int:
             args.out = Path(__file__).with_name("learning-quick.json")
     overrides = {k: ast.literal_eval(v) for k, v in (item.split("=", 1) for item in args.set)}
     protocol_path = None if args.oracle else str(args.protocol)
+    args.tasks = args.tasks or (",".join(PAPER_TASKS) if args.oracle else ",".join(protocol_tasks(args.protocol)))
+    for name in args.tasks.split(","):
+        if name not in TASKS:
+            parser.error(f"--tasks: unknown task {name!r}; allowed: {', '.join(TASKS)}")
+        if protocol_path is not None and name not in protocol_tasks(args.protocol):
+            parser.error(f"--tasks: {name!r} is not a task of {args.protocol} (its tasks: "
+                         f"{', '.join(protocol_tasks(args.protocol))}); --oracle teaches any task")
     jobs = [(t, m, s, args.episodes, overrides, protocol_path) for t in args.tasks.split(",")
             for m in args.methods.split(",") for s in range(args.seeds)]
     t0 = time.perf_counter()
