@@ -164,7 +164,7 @@ def summarise(results: list[dict], episodes: int, people: dict | None = None,
     return rows, bars
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tasks", default=None,
@@ -182,7 +182,7 @@ def main() -> int:
     parser.add_argument("--legacy", type=Path, default=common.legacy_2020(),
                         help="the 2020 participants, for the people's figures")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("learning.json"))
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.quick:
         args.tasks, args.seeds, args.episodes = "cartpole", 2, 10
         if args.out == parser.get_default("out"):
@@ -215,7 +215,8 @@ def main() -> int:
     print(common.table(headers, rows))
     code = common.exit_code(bars)
     print(f"total {time.perf_counter() - t0:.0f} s with {args.workers} workers")
-    common.write_json(args.out, {"args": vars(args) | {"out": str(args.out)}, "eval_seeds": EVAL_SEEDS,
+    settings = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
+    common.write_json(args.out, {"args": settings, "eval_seeds": EVAL_SEEDS,
                                  "summary": {"headers": headers, "rows": rows,
                                              "bars": [{"text": b.text, "met": b.met} for b in bars]},
                                  "runs": results})
