@@ -61,9 +61,24 @@ def table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
+def processor_model() -> str:
+    """The CPU's model name (Linux: /proc/cpuinfo), else what `platform` says: another CPU can round a
+    learning run differently, so a benchmark's numbers are this CPU's."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def write_json(path: Path, payload: dict[str, Any]) -> None:
-    payload = {"machine": {"python": platform.python_version(), "processor": platform.processor(),
-                           "cpus": os.cpu_count()}, **payload}
+    """``payload`` as JSON at ``path``, after a record of the machine and the numerical libraries."""
+    from study.software import software_versions
+
+    payload = {"machine": {"python": platform.python_version(), "processor": processor_model(),
+                           "cpus": os.cpu_count(), "software": software_versions()}, **payload}
     path.write_text(json.dumps(payload, indent=2))
     print(f"\nwrote {path}")
 

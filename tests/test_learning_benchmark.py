@@ -15,6 +15,7 @@ def test_the_quick_learning_benchmark_runs_the_protocols_teachers_and_writes_its
     main(["--quick", "--out", str(out)])
     record = json.loads(out.read_text())
     assert record["args"]["protocol"].endswith("tips-corl2020.yaml") and record["args"]["oracle"] is False
+    assert record["machine"]["processor"] and record["machine"]["software"]["torch"] != "not installed"
     runs = {(r["task"], r["method"], r["seed"]) for r in record["runs"]}
     assert runs == {("cartpole", m, s) for m in ("tips", "dcoach") for s in (0, 1)}
     assert all(1 <= len(r["episodes"]) <= 10 for r in record["runs"])
