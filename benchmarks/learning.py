@@ -189,13 +189,14 @@ def main(argv: list[str] | None = None) -> int:
             args.out = Path(__file__).with_name("learning-quick.json")
     overrides = {k: ast.literal_eval(v) for k, v in (item.split("=", 1) for item in args.set)}
     protocol_path = None if args.oracle else str(args.protocol)
-    args.tasks = args.tasks or (",".join(PAPER_TASKS) if args.oracle else ",".join(protocol_tasks(args.protocol)))
+    known = None if args.oracle else protocol_tasks(args.protocol)
+    args.tasks = args.tasks or ",".join(known or PAPER_TASKS)
     for name in args.tasks.split(","):
         if name not in TASKS:
             parser.error(f"--tasks: unknown task {name!r}; allowed: {', '.join(TASKS)}")
-        if protocol_path is not None and name not in protocol_tasks(args.protocol):
+        if known is not None and name not in known:
             parser.error(f"--tasks: {name!r} is not a task of {args.protocol} (its tasks: "
-                         f"{', '.join(protocol_tasks(args.protocol))}); --oracle teaches any task")
+                         f"{', '.join(known)}); --oracle teaches any task")
     jobs = [(t, m, s, args.episodes, overrides, protocol_path) for t in args.tasks.split(",")
             for m in args.methods.split(",") for s in range(args.seeds)]
     t0 = time.perf_counter()

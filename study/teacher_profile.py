@@ -214,7 +214,8 @@ def expand(data: dict[str, Any], protocol_path: str | None, source: str) -> dict
         raise ProtocolError([Issue("simulated.profile", f"profile file {name!r} can only be read for a protocol "
                                                         "file (its path is relative to the protocol) or as an "
                                                         "absolute path", source)])
-    content = load_profile(Path(name) if Path(name).is_absolute() else Path(str(protocol_path)).parent / name)
+    base = Path(protocol_path).parent if protocol_path is not None else Path()
+    content = load_profile(base / name)  # an absolute name stays itself
     expanded = dict(simulated)
     expanded["per_task"] = content.get("tasks", {})
     expanded["calibration"] = content.get("calibration", {})
