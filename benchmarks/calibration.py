@@ -64,11 +64,6 @@ def people_label(ids: list[int]) -> str:
     return ", ".join(f"P{i}" for i in ids)
 
 
-def fit_record_of(profile: Path) -> Path:
-    """The fit record ``study calibrate`` writes beside a profile: NAME.fit.json for NAME.yaml."""
-    return profile.with_suffix(".fit.json")
-
-
 def not_default_size(settings: dict[str, Any]) -> str:
     """The settings of a fit's record that make its size differ from `study calibrate`'s defaults, as
     ``name=value`` text ('' when it is the default size)."""
@@ -132,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from analysis.calibration import ceiling
     from analysis.calibration.compare import cell, fit_targets, held_out, set_values
+    from analysis.calibration.run import fit_record_path
     from analysis.load import load_study
     from study.importers.tips2020 import OLD_CODE_TASKS, import_tips2020
     from study.protocol import load_protocol, parse_id_ranges
@@ -146,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         profile_file = profile if isinstance(profile, Path) else None
         checked = profile.name if isinstance(profile, Path) else "oracle (the earlier teachers)"
     if args.fit_json is None and profile_file is not None:
-        args.fit_json = fit_record_of(profile_file)
+        args.fit_json = fit_record_path(profile_file)
     learner = OLD_CODE_TASKS if args.learner == "people" else None
     if profile or learner:
         made = args.data_dir.with_name(args.data_dir.name + "-protocol")

@@ -32,6 +32,11 @@ from tips.tasks import get_task
 NEEDED = ("teleop_action", "teleop_state", "dcoach", "tips")
 
 
+def fit_record_path(profile: Path) -> Path:
+    """Where the fit's record of a profile lies: NAME.fit.json beside NAME.yaml."""
+    return profile.with_suffix(".fit.json")
+
+
 @dataclass
 class CalibrationRun:
     out: Path
@@ -109,7 +114,7 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
         "# perception for teleoperation and teaching), its spread between people (variation), the TLX model.\n"
     )
     out.write_text(header + yaml.safe_dump(result.profile, sort_keys=False), encoding="utf-8")
-    fit_json = out.with_suffix(".fit.json")
+    fit_json = fit_record_path(out)
     fit_json.write_text(json.dumps({
         "settings": result.profile["calibration"]["settings"], "seconds": result.seconds,
         "studies": [{"name": s.name, "loss": s.loss, "trials": s.trials, "resumed": s.resumed, "seconds": s.seconds,
