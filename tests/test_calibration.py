@@ -362,6 +362,8 @@ def test_teleoperation_agreement_finds_the_lag_and_counts_wrong_keys_within_epis
     assert row["target"] == "teleop_agreement/teleop_action" and row["lag"] == lag
     as_targets = agreement.values(frame, {"cartpole": task}).set_index("target")["value"]
     assert as_targets.to_dict() == {"teleop_agreement/teleop_action": row["value"], "teleop_lag/teleop_action": lag}
+    in_state = agreement.values(frame.assign(condition="teleop_state"), {"cartpole": task})
+    assert in_state["target"].tolist() == ["teleop_agreement/teleop_state"]  # no lag target where the IDM acts
     compared = (np.roll(want, lag) != 0)[lag:200].sum() + (np.roll(want, lag) != 0)[200 + lag:].sum()
     assert row["pairs"] == compared  # no pair across the episodes' boundary
     assert abs(row["value"] - (1 - wrong[want != 0].mean())) < 0.05

@@ -6,7 +6,13 @@ for everyone) says which direction the state seen then wants. A set's agreement 
 (step, dimension) pairs where both have a direction and the two are the same, at the lag (0 to
 `MAX_LAG` steps between the state and the action) where the set agrees best, so a reaction delay
 does not count as disagreement; that lag is a target of its own (``teleop_lag``, in steps): a short
-reaction and a long one with a better eye can agree alike, and only the lag tells them apart. Lapses
+reaction and a long one with a better eye can agree alike, and only the lag tells them apart. The lag
+is a target in action space only (`LAG_CONDITIONS`): there a key is the action, while in state space
+the inverse dynamics model stands between the key and the action and chooses when the action turns
+(the 2020 participants' model, not ours), so the lag there is the model's as much as the person's:
+simulated people of set reaction delay 0-8 steps show the same lag in CartPole's and Reacher's state
+space (`benchmarks/lag_recovery.py`: slopes -0.13 and +0.06 of lag on delay; action space +0.59 to
++1.00). Lapses
 (no key) and keys inside the dead band are not compared; wrong keys and keys the rule would not press
 the other way are. The same function reads people's imported steps and simulated ones, so both are
 measured alike whatever the rule gets wrong.
@@ -27,6 +33,7 @@ from tips.teachers.params import TeacherParams
 from tips.teachers.perceived import wanted_keys
 
 MAX_LAG = 15  # steps: 0.3 s at 50 Hz
+LAG_CONDITIONS = ("teleop_action",)  # where the lag is a target: the keys are the actions
 COMPARED = {"cartpole": (0,), "reacher": (0, 1), "lunarlander": (1,)}
 SIDE_ENGINE_OFF = 0.5  # |a1| at or below this fires no side engine (gymnasium's LunarLander)
 
@@ -94,12 +101,13 @@ def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
 
 def values(steps: pd.DataFrame | None, tasks: dict[str, Task]) -> pd.DataFrame:
     """`per_set` as `targets.per_set` rows (task, target, participant, value): per set its agreement
-    (``teleop_agreement/<condition>``) and the lag it was found at (``teleop_lag/<condition>``, steps);
-    none without steps."""
+    (``teleop_agreement/<condition>``) and, for the `LAG_CONDITIONS`, the lag it was found at
+    (``teleop_lag/<condition>``, steps); none without steps."""
     columns = ["task", "target", "participant", "value"]
     if steps is None or steps.empty:
         return pd.DataFrame(columns=columns)
     sets = per_set(steps, {t: task for t, task in tasks.items() if t in COMPARED})
-    lags = sets.assign(target=sets["target"].str.replace("teleop_agreement/", "teleop_lag/", regex=False),
-                       value=sets["lag"].astype(float))
+    lagged = sets[sets["target"].isin([f"teleop_agreement/{c}" for c in LAG_CONDITIONS])]
+    lags = lagged.assign(target=lagged["target"].str.replace("teleop_agreement/", "teleop_lag/", regex=False),
+                         value=lagged["lag"].astype(float))
     return pd.concat([sets[columns], lags[columns]], ignore_index=True)

@@ -14,7 +14,8 @@ never targets, they are what the calibrated model predicts):
 - ``tlx/<condition>/<subscale>``: the raw 0-10 NASA-TLX rating (performance as failure);
 - ``teleop_agreement/<condition>``: where the teleoperated steps were recorded, the share of them whose
   action goes the way the perceived rule wants (`agreement`, which computes it: `per_set` reads episodes);
-- ``teleop_lag/<condition>``: with it, the lag in steps (state to action) at which the set agrees best.
+- ``teleop_lag/<condition>``: with it, the lag in steps (state to action) at which the set agrees best
+  (action-space teleoperation only: `agreement.LAG_CONDITIONS`).
 """
 
 from __future__ import annotations

@@ -1,0 +1,42 @@
+"""The lag-recovery benchmark end to end at a tiny size, and its refusal of a profile without the task."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from benchmarks import lag_recovery
+
+ROOT = Path(__file__).resolve().parent.parent
+PROFILE = ROOT / "protocols" / "calibrated-2020.yaml"
+
+
+def test_the_lag_follows_a_set_delay_in_cartpole_action_space(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "lag.json"
+    code = lag_recovery.main(["--tasks", "cartpole", "--delays", "0,8", "--people", "3", "--episodes", "3",
+                              "--out", str(out)])
+    assert code == 0
+    record = json.loads(out.read_text())
+    lags: dict[tuple[str, int], list[int]] = {}
+    for r in record["rows"]:
+        lags.setdefault((r["space"], r["delay"]), []).append(r["lag"])
+    assert {k: len(v) for k, v in lags.items()} == {(s, d): 3 for s in ("state", "action") for d in (0, 8)}
+    # keys are actions: a later reaction lags more
+    assert np.median(lags[("action", 8)]) >= np.median(lags[("action", 0)]) + 4, lags
+    assert record["slopes"]["cartpole/action"] > 0.5
+    assert "slope of measured lag" in capsys.readouterr().out
+
+
+def test_a_profile_without_the_task_is_refused_with_its_name(tmp_path: Path, capsys) -> None:
+    data = yaml.safe_load(PROFILE.read_text())
+    del data["tasks"]["reacher"]
+    path = tmp_path / "no-reacher.yaml"
+    path.write_text(yaml.safe_dump(data))
+    code = lag_recovery.main(["--profile", str(path), "--tasks", "reacher", "--out", str(tmp_path / "x.json")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "reacher" in err
+    assert not (tmp_path / "x.json").exists()
