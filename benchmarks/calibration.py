@@ -3,8 +3,10 @@
 Imports the 2020 participants (``--legacy``, default ../shared/legacy-2020) into a temporary store,
 simulates ``--protocol`` (default protocols/tips-corl2020.yaml) with its simulated participants set to
 ``--profile`` (default protocols/calibrated-2020.yaml; the protocol so made is written beside the data
-directory) into ``--data-dir`` (simulated there if it holds no data; ``--participants``
-restricts the sets, and the tables then say the run was reduced), and prints:
+directory) into ``--data-dir`` (simulated there if it holds no data; a study there that was not
+simulated with this protocol and profile - an imported store, another profile's run - is refused
+unless ``--as-it-is``;
+``--participants`` restricts the sets, and the tables then say the run was reduced), and prints:
 
 1. every fit target: people mean ± sd (n) beside simulated mean ± sd (n), whole runs; the bar: the
    simulated mean within one people's sd of theirs and the simulated sd within a factor of 2 of
@@ -105,6 +107,15 @@ def ceiling_summary(fits: Any, exact: Any) -> list[dict[str, Any]]:
     return out
 
 
+def simulated_with(data_dir: Path, protocol: Any) -> bool:
+    """Whether the study in ``data_dir`` holds data of exactly ``protocol`` (profile included: its hash)."""
+    from study.store import StoreReader
+
+    with StoreReader(data_dir) as store:
+        hashes = set(store.frame("SELECT hash FROM protocol_versions")["hash"])
+        return protocol.hash() in hashes and not store.frame("SELECT 1 FROM episodes LIMIT 1").empty
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "tips-corl2020.yaml")
@@ -121,6 +132,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--learner", choices=("protocol", "people"), default="protocol",
                         help="the learner the simulated participants teach: the protocol's, or the one the "
                              "people taught (the 2020 code's settings)")
+    parser.add_argument("--as-it-is", action="store_true",
+                        help="compare the study in --data-dir whatever made it (another protocol or profile, "
+                             "an imported store), instead of refusing it")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "calibration.json")
     args = parser.parse_args(argv)
@@ -155,6 +169,12 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.data_dir / "study.db").exists():
         args.data_dir.mkdir(parents=True, exist_ok=True)
         simulate_seconds = simulate(args.protocol, args.data_dir, ids, workers=args.workers)
+    elif not args.as_it_is and not simulated_with(args.data_dir, protocol):
+        print(f"--data-dir {args.data_dir}: its study was not simulated with {args.protocol.name} and the profile "
+              f"checked ({checked}): an imported store, or another profile's or protocol's run; give a new folder "
+              "(the study is simulated there), or --as-it-is to compare that study whatever made it",
+              file=sys.stderr)
+        return 2
     with tempfile.TemporaryDirectory() as tmp:
         import_tips2020(args.legacy, Path(tmp) / "people")
         people = load_study(Path(tmp) / "people", include_steps=True)  # steps: teleoperation's agreement
@@ -172,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
 
     scope = (f"{len(chosen)} of {len(protocol.sets())} sets of {args.protocol.name} (REDUCED RUN: completed "
              "sets only)" if reduced else args.protocol.name)
+    if args.as_it_is:
+        scope += f"; the study in {args.data_dir} as it is, whatever made it"
     taught = "the people's learner (2020 code)" if args.learner == "people" else "the protocol's learner"
     print(f"## Fit targets: people ({people_label(compared)}) vs simulated ({scope}, profile: {checked}, {taught})\n")
     exact = ceiling.for_comparison(fits, people_values)

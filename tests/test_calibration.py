@@ -610,12 +610,17 @@ def test_the_acceptance_names_the_people_it_compares_with_and_refuses_people_it_
     assert (people_label([1, 2, 3, 4, 5]), people_label([6]), people_label([6, 8])) == ("P1-P5", "P6", "P6, P8")
     common = ["--legacy", str(MINI), "--data-dir", str(mini_people), "--profile", "keep", "--protocol", str(DEMO),
               "--fit-json", str(tmp_path / "none.json")]
+    assert acceptance([*common, "--out", str(tmp_path / "a.json")]) == 2  # an imported store is no simulated study
+    assert f"--data-dir {mini_people}: its study was not simulated with demo.yaml" in capsys.readouterr().err
+    assert not (tmp_path / "a.json").exists()
+    common.append("--as-it-is")
     assert acceptance([*common, "--people", "9", "--out", str(tmp_path / "a.json")]) == 2
     assert "none of the participants 9" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
     acceptance([*common, "--people", "2", "--out", str(tmp_path / "b.json")])
     header = capsys.readouterr().out.splitlines()[0]
     assert header.startswith("## Fit targets: people (P2) vs simulated")
     assert "REDUCED RUN" in header  # the "simulated" store (the mini one) has fewer sets than the protocol
+    assert f"the study in {mini_people} as it is" in header
     record = json.loads((tmp_path / "b.json").read_text())
     assert record["people"] == [2] and {r["n_people"] for r in record["fit_targets"]} == {1}
     assert record["reduced"] is True
@@ -625,7 +630,8 @@ def test_the_acceptance_reads_the_fit_record_of_the_profile_it_checks(
         mini_people: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from benchmarks.calibration import main as acceptance
 
-    common = ["--legacy", str(MINI), "--data-dir", str(mini_people), "--protocol", str(DEMO), "--people", "2"]
+    common = ["--legacy", str(MINI), "--data-dir", str(mini_people), "--protocol", str(DEMO), "--people", "2",
+              "--as-it-is"]
     acceptance([*common, "--profile", "oracle", "--out", str(tmp_path / "oracle.json")])
     assert "profile: oracle (the earlier teachers)" in capsys.readouterr().out.splitlines()[0]
     oracle = json.loads((tmp_path / "oracle.json").read_text())
