@@ -1,7 +1,7 @@
 # Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).
 # Data: /tmp/s25/people (cartpole 5 sets, reacher 4 sets, lunarlander 2 sets): tips2020 import of /work/shared/legacy-2020, files sha256 05f83e1dfdd8dd28.
-# Fit targets only: teleoperation returns and keys (agreement with the perceived rule, its lag) per space,
-# episodes taught and feedback rates per method,
+# Fit targets only: teleoperation returns and keys (agreement with the perceived rule; its lag in action
+# space) per space, episodes taught and feedback rates per method,
 # NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning
 # curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same
 # perception for teleoperation and teaching), its spread between people (variation), the TLX model.
@@ -18,20 +18,20 @@ calibration:
     workers: 2
     select: 3
     select_people: 6
-  seconds: 1888.9
+  seconds: 3188.8
   storage: calibrated-2020.optuna.db
   loss:
-    cartpole/perception/state: 3.4962
+    cartpole/perception/state: 2.3075
     cartpole/perception/action: 3.8386
-    reacher/perception/state: 1.473
+    reacher/perception/state: 1.0641
     reacher/perception/action: 1.2728
-    lunarlander/perception/state: 9.8271
+    lunarlander/perception/state: 5.2484
     lunarlander/perception/action: 1.3299
-    cartpole/teaching/tips: 6.4498
+    cartpole/teaching/tips: 6.1354
     cartpole/teaching/dcoach: 6.503
-    reacher/teaching/tips: 4.1377
+    reacher/teaching/tips: 2.6051
     reacher/teaching/dcoach: 2.3692
-    lunarlander/teaching/tips: 11.2661
+    lunarlander/teaching/tips: 9.5676
     lunarlander/teaching/dcoach: 17.7676
   trials:
     cartpole/perception/state: 48
@@ -62,42 +62,42 @@ tasks:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 1
-        dead_band_scale: 2.1847
-        feedback_probability: 0.551
-        error_probability: 0.0804
+        reaction_delay: 5
+        dead_band_scale: 2.2285
+        feedback_probability: 0.7017
+        error_probability: 0.3683
         decision_interval: 2
         press_steps: 7
-        engagement: 0.4775
-        fatigue: 0.0167
-        thinning: 0.8844
-        min_episodes: 32
-        patience: 8
-        satisfied_return: 0.3386
-        satisfied_episodes: 4
+        engagement: 0.4845
+        fatigue: 0.0212
+        thinning: 0.578
+        min_episodes: 12
+        patience: 21
+        satisfied_return: 1.1211
+        satisfied_episodes: 1
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 0
-        - 2
+        - 1
+        - 9
         dead_band_scale:
-        - 0.2924
-        - 4.077
+        - 0.3939
+        - 4.0631
         feedback_probability:
         - 0.2
         - 1.0
         error_probability:
-        - 0.0108
-        - 0.15
+        - 0.0651
+        - 0.4
         engagement:
-        - 0.0639
-        - 0.8911
+        - 0.0856
+        - 0.8834
         min_episodes:
-        - 14
-        - 50
+        - 8
+        - 16
         patience:
-        - 4
-        - 12
+        - 14
+        - 28
         teleop_episodes:
         - 1
         - 44
@@ -142,19 +142,19 @@ tasks:
         - 25
     tlx:
       base:
-        mental: 0.0826
-        physical: 0.023
-        temporal: 0.0668
+        mental: 0.1397
+        physical: 0.0
+        temporal: 0.0744
         performance: 0.0
-        effort: 0.0605
+        effort: 0.0341
         frustration: 0.1757
-      feedback_weight: 0.8541
+      feedback_weight: 0.7644
       performance_weight: 0.4383
-      duration_weight: 0.0
+      duration_weight: 0.1146
       error_weight: 0.0
-      time_weight: 0.0586
+      time_weight: 0.3822
       participant_sd: 0.1009
-      noise_sd: 0.1341
+      noise_sd: 0.1356
   reacher:
     state:
       teacher:
@@ -163,15 +163,15 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 9
-        dead_band_scale: 0.7145
-        feedback_probability: 0.881
-        error_probability: 0.0819
-        decision_interval: 7
-        press_steps: 6
-        engagement: 0.0378
-        fatigue: 0.0175
-        thinning: 0.4631
+        reaction_delay: 7
+        dead_band_scale: 1.0971
+        feedback_probability: 0.7737
+        error_probability: 0.0573
+        decision_interval: 6
+        press_steps: 5
+        engagement: 0.0454
+        fatigue: 0.0032
+        thinning: 0.4892
         teleop_episodes: 6
       variation:
         reaction_delay:
@@ -179,16 +179,16 @@ tasks:
         - 10
         dead_band_scale:
         - 0.25
-        - 1.3268
+        - 2.0772
         feedback_probability:
         - 0.2
         - 1.0
         error_probability:
-        - 0.0117
-        - 0.1521
+        - 0.0061
+        - 0.1084
         engagement:
         - 0.02
-        - 0.0702
+        - 0.086
         teleop_episodes:
         - 3
         - 8
@@ -227,19 +227,19 @@ tasks:
         - 8
     tlx:
       base:
-        mental: 0.513
-        physical: 0.4314
-        temporal: 0.3876
+        mental: 0.5076
+        physical: 0.4201
+        temporal: 0.3764
         performance: 0.0
-        effort: 0.4314
+        effort: 0.4201
         frustration: 0.2087
-      feedback_weight: 0.4509
+      feedback_weight: 0.5028
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.082
+      time_weight: 0.0871
       participant_sd: 0.0951
-      noise_sd: 0.1653
+      noise_sd: 0.1658
   lunarlander:
     state:
       teacher:
