@@ -107,13 +107,17 @@ def ceiling_summary(fits: Any, exact: Any) -> list[dict[str, Any]]:
     return out
 
 
-def simulated_with(data_dir: Path, protocol: Any) -> bool:
-    """Whether the study in ``data_dir`` holds data of exactly ``protocol`` (profile included: its hash)."""
+def stored_protocols(data_dir: Path) -> set[str] | None:
+    """The hashes of the protocols (profile included) the study in ``data_dir`` was run with; None when it
+    holds no data (no store, or no episode yet)."""
     from study.store import StoreReader
 
+    if not (data_dir / "study.db").exists():
+        return None
     with StoreReader(data_dir) as store:
-        hashes = set(store.frame("SELECT hash FROM protocol_versions")["hash"])
-        return protocol.hash() in hashes and not store.frame("SELECT 1 FROM episodes LIMIT 1").empty
+        if store.frame("SELECT 1 FROM episodes LIMIT 1").empty:
+            return None
+        return set(store.frame("SELECT hash FROM protocol_versions")["hash"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -166,10 +170,11 @@ def main(argv: list[str] | None = None) -> int:
     persons = None if args.people == "all" else set(parse_id_ranges(args.people))
     reduced = args.participants != "all"
     simulate_seconds = None
-    if not (args.data_dir / "study.db").exists():
+    stored = stored_protocols(args.data_dir)
+    if stored is None:
         args.data_dir.mkdir(parents=True, exist_ok=True)
         simulate_seconds = simulate(args.protocol, args.data_dir, ids, workers=args.workers)
-    elif not args.as_it_is and not simulated_with(args.data_dir, protocol):
+    elif not args.as_it_is and protocol.hash() not in stored:
         print(f"--data-dir {args.data_dir}: its study was not simulated with {args.protocol.name} and the profile "
               f"checked ({checked}): an imported store, or another profile's or protocol's run; give a new folder "
               "(the study is simulated there), or --as-it-is to compare that study whatever made it",
