@@ -16,13 +16,13 @@ PROFILE = ROOT / "protocols" / "calibrated-2020.yaml"
 
 def test_the_lag_follows_a_set_delay_in_cartpole_action_space(tmp_path: Path, capsys) -> None:
     out = tmp_path / "lag.json"
-    code = lag_recovery.main(["--tasks", "cartpole", "--delays", "0,8", "--people", "3", "--episodes", "3",
+    code = lag_recovery.main(["--tasks", "cartpole", "--values", "0,8", "--people", "3", "--episodes", "3",
                               "--out", str(out)])
     assert code == 0
     record = json.loads(out.read_text())
     lags: dict[tuple[str, int], list[int]] = {}
     for r in record["rows"]:
-        lags.setdefault((r["space"], r["delay"]), []).append(r["lag"])
+        lags.setdefault((r["space"], r["value"]), []).append(r["lag"])
     assert {k: len(v) for k, v in lags.items()} == {(s, d): 3 for s in ("state", "action") for d in (0, 8)}
     # keys are actions: a later reaction lags more
     assert np.median(lags[("action", 8)]) >= np.median(lags[("action", 0)]) + 4, lags

@@ -11,8 +11,8 @@ is a target in action space only (`LAG_CONDITIONS`): there a key is the action, 
 the inverse dynamics model stands between the key and the action and chooses when the action turns
 (the 2020 participants' model, not ours), so the lag there is the model's as much as the person's:
 simulated people of set reaction delay 0-8 steps show the same lag in CartPole's and Reacher's state
-space (`benchmarks/lag_recovery.py`: slopes -0.13 and +0.06 of lag on delay; action space +0.59 to
-+1.00). Lapses
+space (`benchmarks/lag_recovery.py`: slopes of lag on delay -0.13 to +0.16 there, +0.59 to +1.00 in
+action space). Lapses
 (no key) and keys inside the dead band are not compared; wrong keys and keys the rule would not press
 the other way are. The same function reads people's imported steps and simulated ones, so both are
 measured alike whatever the rule gets wrong.
