@@ -83,11 +83,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
-    kind = int if args.field == "reaction_delay" else float
-    values = [kind(v) for v in (args.values or FIELDS[args.field]).split(",")]
+    from study.teacher_profile import TEACHER_VARIATION_FIELDS
+    from tips.teachers import TeacherParams
+
+    kind = int if TEACHER_VARIATION_FIELDS[args.field] == "int" else float
     out = args.out or HERE / ("lag_recovery.json" if args.field == "reaction_delay"
                               else f"lag_recovery-{args.field}.json")
     tasks = [t for t in args.tasks.split(",") if t]
+    try:
+        values = [kind(v) for v in (args.values or FIELDS[args.field]).split(",")]
+        for value in values:  # a value the teacher does not allow is refused before anything runs
+            TeacherParams.from_dict({args.field: value})
+    except ValueError as exc:
+        print(f"--values {args.values}: not {kind.__name__} values {args.field} allows ({exc})", file=sys.stderr)
+        return 2
     try:
         teachers = {(t, s): profile_teacher(args.profile, t, s)["teacher"] for t in tasks for s in CONDITIONS}
     except ValueError as exc:

@@ -40,3 +40,11 @@ def test_a_profile_without_the_task_is_refused_with_its_name(tmp_path: Path, cap
     err = capsys.readouterr().err
     assert str(path) in err and "reacher" in err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_a_value_the_teacher_does_not_allow_is_refused_before_anything_runs(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "x.json"
+    assert lag_recovery.main(["--field", "error_probability", "--values", "0,0.9", "--out", str(out)]) == 2
+    assert "error_probability" in capsys.readouterr().err and not out.exists()
+    assert lag_recovery.main(["--values", "2.5", "--out", str(out)]) == 2  # a delay counts whole steps
+    assert "reaction_delay" in capsys.readouterr().err and not out.exists()
