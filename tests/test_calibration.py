@@ -371,6 +371,23 @@ def test_teleoperation_agreement_finds_the_lag_and_counts_wrong_keys_within_epis
     assert side.ravel().tolist() == [0, -1, 1]  # side engines only, off within +-0.5
 
 
+def test_reacher_state_space_agreement_is_measured_but_no_target() -> None:
+    from analysis.calibration import agreement
+
+    task = get_task("reacher")
+    rng = np.random.default_rng(1)
+    obs = rng.normal(0.0, 0.5, size=(120, task.obs_dim))
+    frame = pd.DataFrame({"participant": 2, "task": "reacher", "episode": np.repeat([1, 2], 60),
+                          "t": np.tile(np.arange(60), 2), **{f"obs_{i}": obs[:, i] for i in range(task.obs_dim)},
+                          "action_0": rng.normal(size=120), "action_1": rng.normal(size=120)})
+    both = pd.concat([frame.assign(condition="teleop_state"), frame.assign(condition="teleop_action")])
+    measured = agreement.per_set(both, {"reacher": task})
+    assert sorted(measured["target"]) == ["teleop_agreement/teleop_action", "teleop_agreement/teleop_state"]
+    as_targets = agreement.values(both, {"reacher": task})
+    assert sorted(as_targets["target"]) == ["teleop_agreement/teleop_action", "teleop_lag/teleop_action"]
+    assert agreement.values(frame.assign(condition="teleop_state"), {"reacher": task}).empty
+
+
 @pytest.fixture(scope="module")
 def mini_people(tmp_path_factory: pytest.TempPathFactory) -> Path:
     people = tmp_path_factory.mktemp("mini") / "people"

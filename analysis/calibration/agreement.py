@@ -12,7 +12,10 @@ the inverse dynamics model stands between the key and the action and chooses whe
 (the 2020 participants' model, not ours), so the lag there is the model's as much as the person's:
 simulated people of set reaction delay 0-8 steps show the same lag in CartPole's and Reacher's state
 space (`benchmarks/lag_recovery.py`: slopes of lag on delay -0.13 to +0.16 there, +0.59 to +1.00 in
-action space). Lapses
+action space). For the same reason Reacher's state-space agreement is no target either
+(`NOT_AGREEMENT_TARGETS`): there it stays near 0.56 whatever the keys do (0.56 with no wrong key, 0.54
+with 40 % wrong keys; elsewhere it falls by 0.22-0.60 over that range), so it measures the inverse
+dynamics model's torques, not the person's keys; `per_set` still measures it. Lapses
 (no key) and keys inside the dead band are not compared; wrong keys and keys the rule would not press
 the other way are. The same function reads people's imported steps and simulated ones, so both are
 measured alike whatever the rule gets wrong.
@@ -34,6 +37,7 @@ from tips.teachers.perceived import wanted_keys
 
 MAX_LAG = 15  # steps: 0.3 s at 50 Hz
 LAG_CONDITIONS = ("teleop_action",)  # where the lag is a target: the keys are the actions
+NOT_AGREEMENT_TARGETS = (("reacher", "teleop_state"),)  # (task, condition): agreement blind to wrong keys
 COMPARED = {"cartpole": (0,), "reacher": (0, 1), "lunarlander": (1,)}
 SIDE_ENGINE_OFF = 0.5  # |a1| at or below this fires no side engine (gymnasium's LunarLander)
 
@@ -102,11 +106,14 @@ def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
 def values(steps: pd.DataFrame | None, tasks: dict[str, Task]) -> pd.DataFrame:
     """`per_set` as `targets.per_set` rows (task, target, participant, value): per set its agreement
     (``teleop_agreement/<condition>``) and, for the `LAG_CONDITIONS`, the lag it was found at
-    (``teleop_lag/<condition>``, steps); none without steps."""
+    (``teleop_lag/<condition>``, steps); none without steps, none for the `NOT_AGREEMENT_TARGETS`."""
     columns = ["task", "target", "participant", "value"]
     if steps is None or steps.empty:
         return pd.DataFrame(columns=columns)
     sets = per_set(steps, {t: task for t, task in tasks.items() if t in COMPARED})
+    excluded = {(task, f"teleop_agreement/{condition}") for task, condition in NOT_AGREEMENT_TARGETS}
+    pairs = zip(sets["task"], sets["target"], strict=True)
+    sets = sets.loc[np.array([pair not in excluded for pair in pairs], dtype=bool)]
     lagged = sets[sets["target"].isin([f"teleop_agreement/{c}" for c in LAG_CONDITIONS])]
     lags = lagged.assign(target=lagged["target"].str.replace("teleop_agreement/", "teleop_lag/", regex=False),
                          value=lagged["lag"].astype(float))

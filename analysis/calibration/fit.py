@@ -78,13 +78,14 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 10  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 11  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
 # 7: the error probability varies between people too;
 # 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them);
-# 9: the lag of teleoperation's agreement, a target beside it; 10: that lag in action space only
+# 9: the lag of teleoperation's agreement, a target beside it; 10: that lag in action space only;
+# 11: no agreement target in Reacher's state space
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
