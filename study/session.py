@@ -6,7 +6,7 @@
             the conditions that explore share one exploration phase per set)
         for each episode up to max_episodes, until the participant stops:
             every step: h = participant.feedback(view); a = agent.act(s, h); s' = env.step(a)
-            agent.end_episode(); evaluate the policy alone; checkpoint; commit the episode
+            agent.end_episode(); checkpoint (written while the policy is evaluated alone); commit the episode
             show the return; the participant goes on or stops (stored with their state after it)
         NASA-TLX
 The loop resumes where the store says it stopped: finished episodes are never run again, an
@@ -318,14 +318,16 @@ class ParticipantRun:
             obs, last_action, t = next_obs, action, t + 1
             ended = fb.end_episode
         agent.end_episode()
+        # written and synced in the background while the policy is evaluated (which changes neither state)
+        store.save_checkpoint(self.pid, self.tname, self.attempt, info.condition, k,
+                              {"agent": agent.state_dict(), "participant": participant.state_dict()})
         evaluation = None
         if evaluator is not None:
             evaluation = (evaluator.seeds, evaluator.returns(agent.policy).tolist())
         faults.reached("evaluated")
         # a simulated participant is not paced: its step times say nothing about the clock
         timing = (step_timing(starts, period) if participant.realtime else {}) | participant.episode_timing()
-        store.save_checkpoint(self.pid, self.tname, self.attempt, info.condition, k,
-                              {"agent": agent.state_dict(), "participant": participant.state_dict()})
+        store.wait_for_files()
         faults.reached("checkpointed")
         store.finish_episode(episode_id, episode_return=total, length=t, feedback_steps=feedback_steps,
                              terminated=bool(terminated), participant_stopped=None, timing=timing,

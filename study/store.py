@@ -17,7 +17,8 @@ Guarantees:
 - An episode that was running when the process died is marked ``interrupted`` (kept, never
   deleted); the episode is then run again from its start under a new row.
 - The checkpoint after episode k is written atomically (temp file + rename) *before* episode k
-  is committed; resuming loads the checkpoint of the last committed episode. The participant's
+  is committed: it is written and synced in the background (while the runner evaluates the policy)
+  and the episode's commit waits for it; resuming loads the checkpoint of the last committed episode. The participant's
   go-on decision after episode k is stored in one transaction with their state after making it
   (`decisions`, the latest per condition), so a resume continues with the participant as they were
   after deciding. Older checkpoints of a condition are removed once a newer episode is committed
@@ -50,8 +51,9 @@ import pickle
 import socket
 import sqlite3
 import tempfile
+import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -215,11 +217,7 @@ class ParticipantLock:
         os.close(self._fd)
 
 
-def _write_atomic(path: Path, state: dict[str, Any]) -> Path:
-    """``state`` to ``path`` through a synced temporary file and a rename; a failed write leaves no
-    temporary file and is one StoreError saying how to go on."""
-    _write_bytes_atomic(path, serialise_state(state), ": it resumes from the last finished episode")
-    return path
+RESUMES_FROM_LAST = ": it resumes from the last finished episode"
 
 
 def _statements(schema: str = SCHEMA) -> list[str]:
@@ -301,6 +299,9 @@ class Store:
         self._checkpoint_dirs: dict[tuple[int, str, int], Path] = {}
         self._cleaned: set[Path] = set()
         self._pruned: dict[tuple[Path, str], int] = {}
+        # checkpoint writes and prunes run one after another on a thread of their own (see `_in_background`)
+        self._file_work: threading.Thread | None = None
+        self._file_errors: list[BaseException] = []
 
     def _upgrade(self, version: int) -> None:
         """Migrate an older file in place: one transaction, foreign keys checked before it commits."""
@@ -349,9 +350,37 @@ class Store:
 
     def close(self) -> None:
         try:
+            self.wait_for_files()
             self.flush_steps()
         finally:
             self.db.close()
+
+    def _in_background(self, work: Callable[[], None]) -> None:
+        """Run ``work`` on a thread after the file work submitted before it (FIFO); its error is raised
+        by the next `wait_for_files`. A thread per piece of work, so none is left while idle (a process
+        pool forks only a process without other threads)."""
+        previous = self._file_work
+
+        def run() -> None:
+            if previous is not None:
+                previous.join()
+            try:
+                work()
+            except BaseException as exc:  # raised again in the writing thread by wait_for_files
+                self._file_errors.append(exc)
+
+        thread = threading.Thread(target=run, name="store-files")
+        thread.start()
+        self._file_work = thread
+
+    def wait_for_files(self) -> None:
+        """Wait until every checkpoint written and pruned so far is on disk; raise the first failure."""
+        if self._file_work is not None:
+            self._file_work.join()
+            self._file_work = None
+        if self._file_errors:
+            error, self._file_errors = self._file_errors[0], []
+            raise error
 
     def lock_participant(self, participant: int, task: str) -> ParticipantLock:
         return ParticipantLock(self.data_dir / "locks" / f"p{participant:03d}-{task}.lock")
@@ -555,7 +584,9 @@ class Store:
     def finish_episode(self, episode_id: int, *, episode_return: float, length: int, feedback_steps: int,
                        terminated: bool, participant_stopped: bool | None, timing: dict[str, Any],
                        evaluation: tuple[Sequence[int], Sequence[float]] | None) -> None:
-        """Commit the episode, its remaining steps and its evaluation in one transaction."""
+        """Commit the episode, its remaining steps and its evaluation in one transaction, once the
+        checkpoints saved before are on disk."""
+        self.wait_for_files()
         with self.transaction():
             self._insert_steps()
             self.db.execute(
@@ -610,10 +641,15 @@ class Store:
 
     def save_checkpoint(self, participant: int, task: str, attempt: int, condition: str, episode: int,
                         state: dict[str, Any]) -> Path:
-        """Write the state after ``episode`` atomically: a reader sees the old file or the new one."""
+        """Write the state after ``episode`` atomically (a reader sees the old file or the new one): the
+        state is serialised now and written and synced in the background; `wait_for_files` (and
+        `finish_episode`, `load_checkpoint`, `close`) wait for it."""
         if self.checkpoint_dir(participant, task, attempt) not in self._cleaned:
             self.remove_stale_checkpoints(participant, task, attempt)
-        return _write_atomic(self.checkpoint_path(participant, task, attempt, condition, episode), state)
+        path = self.checkpoint_path(participant, task, attempt, condition, episode)
+        content = serialise_state(state)
+        self._in_background(lambda: _write_bytes_atomic(path, content, RESUMES_FROM_LAST))
+        return path
 
     def remove_stale_checkpoints(self, participant: int, task: str, attempt: int) -> None:
         """Remove half-written checkpoints (``*.tmp<pid>``) of a run that died while writing one.
@@ -621,6 +657,7 @@ class Store:
         Only the process that holds the set's lock writes its checkpoints, so any such file in its
         directory is left over (and once this process has removed them, none is left until it dies).
         """
+        self.wait_for_files()  # this process's own temporary file may be being written
         folder = self.checkpoint_dir(participant, task, attempt)
         self._cleaned.add(folder)
         for stale in folder.glob("*.tmp*"):
@@ -628,6 +665,7 @@ class Store:
 
     def load_checkpoint(self, participant: int, task: str, attempt: int, condition: str,
                         episode: int) -> dict[str, Any]:
+        self.wait_for_files()
         path = self.checkpoint_path(participant, task, attempt, condition, episode)
         if not path.exists():
             raise StoreError(f"cannot resume: the checkpoint {path} after episode {episode + 1} is missing")
@@ -673,8 +711,7 @@ class Store:
         else:
             paths = [self.checkpoint_path(participant, task, attempt, condition, k)
                      for k in range(since, keep_episode)]
-        for path in paths:
-            path.unlink(missing_ok=True)
+        self._in_background(lambda: [path.unlink(missing_ok=True) for path in paths])
         self._pruned[(folder, condition)] = max(keep_episode, since or 0)
 
     # ------------------------------------------------------------------ imports
@@ -1027,6 +1064,7 @@ def _checkpoint_dirs(store: Store, participant: int, task: str) -> list[Path]:
 
 def export_set(store: Store, participant: int, task: str) -> SetData:
     """Everything ``store`` holds of the set (participant, task) (call with the set's lock held)."""
+    store.wait_for_files()
     store.flush_steps()
     columns, rows = {}, {}
     for table in TRANSFER_ORDER:
@@ -1051,6 +1089,7 @@ def import_set(store: Store, data: SetData, *, keep_ids: bool = False) -> None:
     are inserted or updated by their key. Checkpoint files of the set that ``data`` no longer has are
     removed afterwards (derived state: the store prunes them the same way).
     """
+    store.wait_for_files()
     for rel, content in data.files.items():
         _write_bytes_atomic(store.data_dir / rel, content)
     mapping: dict[str, dict[int, int]] = {t: {} for t in ID_TABLES}

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from study.state_format import load_state
 from study.store import EpisodeKey, Store, StoreError, open_readonly
 
 
@@ -116,6 +117,7 @@ def test_checkpoints_are_atomic_and_pruned(tmp_path: Path) -> None:
     assert store.load_checkpoint(1, "cartpole", 1, "a", 2)["k"] == 2
     assert not list(store.checkpoint_dir(1, "cartpole", 1).glob("*.tmp*"))
     store.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=2)
+    store.wait_for_files()
     assert sorted(p.name for p in store.checkpoint_dir(1, "cartpole", 1).iterdir()) == ["a.ep002.pt"]
     with pytest.raises(StoreError, match="checkpoint .* missing"):
         store.load_checkpoint(1, "cartpole", 1, "a", 1)
@@ -125,6 +127,7 @@ def test_checkpoints_are_atomic_and_pruned(tmp_path: Path) -> None:
 def test_a_damaged_checkpoint_is_one_error_naming_the_file(tmp_path: Path, damage: str) -> None:
     store, _ = make_store(tmp_path)
     path = store.save_checkpoint(1, "cartpole", 1, "a", 0, {"k": 0, "weights": torch.ones(100)})
+    store.wait_for_files()
     content = path.read_bytes()
     damaged = {"truncated": content[: len(content) // 2], "garbage": b"\x00not a checkpoint" * 20, "empty": b""}[damage]
     path.write_bytes(damaged)
@@ -139,6 +142,7 @@ def test_each_prune_removes_every_older_checkpoint(tmp_path: Path) -> None:
     for k in range(4):
         store.save_checkpoint(1, "cartpole", 1, "a", k, {"k": k})
         store.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=k)
+    store.wait_for_files()
     assert sorted(p.name for p in folder.iterdir()) == ["a.ep003.pt"]
     # files another process left behind (it died before pruning; a version-2 store's decision files)
     # go at the next process's first prune
@@ -148,7 +152,33 @@ def test_each_prune_removes_every_older_checkpoint(tmp_path: Path) -> None:
     again = Store(tmp_path)
     again.save_checkpoint(1, "cartpole", 1, "a", 4, {"k": 4})
     again.prune_checkpoints(1, "cartpole", 1, "a", keep_episode=4)
+    again.wait_for_files()
     assert sorted(p.name for p in folder.iterdir()) == ["a.ep004.decision.pt", "a.ep004.pt"]
+
+
+def test_an_episode_is_committed_only_once_its_checkpoint_is_on_disk(tmp_path: Path) -> None:
+    store, session = make_store(tmp_path)
+    big = {"weights": np.arange(4_000_000, dtype=np.float64)}  # 32 MB: written long after save returns
+    path = store.save_checkpoint(1, "cartpole", 1, "a", 0, big)
+    ep = store.begin_episode(EpisodeKey(1, "cartpole", 1, "a", 0), 7, False, session)
+    store.finish_episode(ep, episode_return=1.0, length=1, feedback_steps=0, terminated=False,
+                         participant_stopped=None, timing={}, evaluation=None)
+    assert path.exists() and not list(path.parent.glob("*.tmp*"))  # complete when the commit returns
+    np.testing.assert_array_equal(load_state(path)["weights"], big["weights"])
+
+
+def test_a_failed_background_checkpoint_write_fails_the_commit_and_keeps_the_episode_open(tmp_path: Path) -> None:
+    store, session = make_store(tmp_path)
+    blocker = store.checkpoint_dir(1, "cartpole", 1)
+    blocker.parent.mkdir(parents=True, exist_ok=True)
+    blocker.write_bytes(b"a file where the folder should be")
+    store.save_checkpoint(1, "cartpole", 1, "a", 0, {"k": 0})
+    ep = store.begin_episode(EpisodeKey(1, "cartpole", 1, "a", 0), 7, False, session)
+    with pytest.raises(StoreError, match=r"cannot write the checkpoint .*a\.ep000\.pt.*run the same command again"):
+        store.finish_episode(ep, episode_return=1.0, length=1, feedback_steps=0, terminated=False,
+                             participant_stopped=None, timing={}, evaluation=None)
+    assert store.episode(ep)["status"] == "running"
+    store.wait_for_files()  # the error was raised once
 
 
 def finished_episode(store: Store, session: int, condition: str, k: int) -> int:
