@@ -37,7 +37,8 @@ ENV = dict(os.environ, MUJOCO_GL="egl", OMP_NUM_THREADS="1", SDL_VIDEODRIVER="du
 
 
 def tiny_protocol(directory: Path) -> Path:
-    data = yaml.safe_load((ROOT / "protocols" / "demo.yaml").read_text())
+    demo = common.with_profile(ROOT / "protocols" / "demo.yaml", None, directory)  # its profile file beside it
+    data = yaml.safe_load(demo.read_text())
     data["name"] = "kill-soak"
     data["tasks"] = [{"task": "cartpole", "participants": 2}]
     data["episodes"] = {"max_per_condition": 3, "evaluation_rollouts": 2, "practice": 1}
