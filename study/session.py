@@ -301,8 +301,8 @@ class ParticipantRun:
                     time.sleep(delay)
                 next_tick += period
             faults.reached("step")
-            start = time.perf_counter()
-            starts.append(start)
+            if participant.realtime:
+                starts.append(time.perf_counter())
             frame = env.render() if participant.render_mode else None
             fb = participant.feedback(StepView(t, k, obs, task, last_action, frame))
             if fb.end_condition:
