@@ -51,9 +51,9 @@ import pickle
 import socket
 import sqlite3
 import tempfile
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -300,8 +300,8 @@ class Store:
         self._cleaned: set[Path] = set()
         self._pruned: dict[tuple[Path, str], int] = {}
         # checkpoint writes and prunes run one after another on a thread of their own (see `_in_background`)
-        self._file_work: threading.Thread | None = None
-        self._file_errors: list[BaseException] = []
+        self._file_writer: ThreadPoolExecutor | None = None
+        self._file_jobs: list[Future[None]] = []
 
     def _upgrade(self, version: int) -> None:
         """Migrate an older file in place: one transaction, foreign keys checked before it commits."""
@@ -353,34 +353,25 @@ class Store:
             self.wait_for_files()
             self.flush_steps()
         finally:
+            if self._file_writer is not None:
+                self._file_writer.shutdown(wait=True)
+                self._file_writer = None
             self.db.close()
 
     def _in_background(self, work: Callable[[], None]) -> None:
-        """Run ``work`` on a thread after the file work submitted before it (FIFO); its error is raised
-        by the next `wait_for_files`. A thread per piece of work, so none is left while idle (a process
-        pool forks only a process without other threads)."""
-        previous = self._file_work
-
-        def run() -> None:
-            if previous is not None:
-                previous.join()
-            try:
-                work()
-            except BaseException as exc:  # raised again in the writing thread by wait_for_files
-                self._file_errors.append(exc)
-
-        thread = threading.Thread(target=run, name="store-files")
-        thread.start()
-        self._file_work = thread
+        """Run ``work`` on the store's file thread, after the file work submitted before it (FIFO); its
+        error is raised by the next `wait_for_files`. The thread starts with the first checkpoint and
+        ends with `close`, so a store that never checkpoints (as a process pool's parent) has none."""
+        if self._file_writer is None:
+            self._file_writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="store-files")
+        self._file_jobs.append(self._file_writer.submit(work))
 
     def wait_for_files(self) -> None:
         """Wait until every checkpoint written and pruned so far is on disk; raise the first failure."""
-        if self._file_work is not None:
-            self._file_work.join()
-            self._file_work = None
-        if self._file_errors:
-            error, self._file_errors = self._file_errors[0], []
-            raise error
+        jobs, self._file_jobs = self._file_jobs, []
+        errors = [error for error in (job.exception() for job in jobs) if error is not None]
+        if errors:
+            raise errors[0]
 
     def lock_participant(self, participant: int, task: str) -> ParticipantLock:
         return ParticipantLock(self.data_dir / "locks" / f"p{participant:03d}-{task}.lock")
