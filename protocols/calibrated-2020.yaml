@@ -1,7 +1,7 @@
 # Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).
 # Data: /tmp/s25/people (cartpole 5 sets, reacher 4 sets, lunarlander 2 sets): tips2020 import of /work/shared/legacy-2020, files sha256 05f83e1dfdd8dd28.
-# Fit targets only: teleoperation returns and keys (agreement with the perceived rule; its lag in action
-# space) per space, episodes taught and feedback rates per method,
+# Fit targets only: teleoperation returns and keys (agreement with the perceived rule, but in Reacher's
+# state space; its lag in action space) per space, episodes taught and feedback rates per method,
 # NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning
 # curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same
 # perception for teleoperation and teaching), its spread between people (variation), the TLX model.
@@ -18,18 +18,18 @@ calibration:
     workers: 2
     select: 3
     select_people: 6
-  seconds: 3188.8
+  seconds: 3892.5
   storage: calibrated-2020.optuna.db
   loss:
     cartpole/perception/state: 2.3075
     cartpole/perception/action: 3.8386
-    reacher/perception/state: 1.0641
+    reacher/perception/state: 0.3091
     reacher/perception/action: 1.2728
     lunarlander/perception/state: 5.2484
     lunarlander/perception/action: 1.3299
     cartpole/teaching/tips: 6.1354
     cartpole/teaching/dcoach: 6.503
-    reacher/teaching/tips: 2.6051
+    reacher/teaching/tips: 0.9686
     reacher/teaching/dcoach: 2.3692
     lunarlander/teaching/tips: 9.5676
     lunarlander/teaching/dcoach: 17.7676
@@ -163,32 +163,32 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 7
-        dead_band_scale: 1.0971
-        feedback_probability: 0.7737
-        error_probability: 0.0573
+        reaction_delay: 8
+        dead_band_scale: 2.2853
+        feedback_probability: 0.5936
+        error_probability: 0.2019
         decision_interval: 6
-        press_steps: 5
-        engagement: 0.0454
-        fatigue: 0.0032
-        thinning: 0.4892
+        press_steps: 9
+        engagement: 0.032
+        fatigue: 0.0266
+        thinning: 0.7576
         teleop_episodes: 6
       variation:
         reaction_delay:
-        - 1
+        - 4
         - 10
         dead_band_scale:
-        - 0.25
-        - 2.0772
+        - 1.0338
+        - 3.5367
         feedback_probability:
-        - 0.2
-        - 1.0
+        - 0.2685
+        - 0.9187
         error_probability:
-        - 0.0061
-        - 0.1084
+        - 0.0913
+        - 0.3124
         engagement:
         - 0.02
-        - 0.086
+        - 0.0495
         teleop_episodes:
         - 3
         - 8
@@ -227,19 +227,19 @@ tasks:
         - 8
     tlx:
       base:
-        mental: 0.5076
-        physical: 0.4201
-        temporal: 0.3764
+        mental: 0.5072
+        physical: 0.4194
+        temporal: 0.3756
         performance: 0.0
-        effort: 0.4201
+        effort: 0.4194
         frustration: 0.2087
-      feedback_weight: 0.5028
+      feedback_weight: 0.507
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.0871
+      time_weight: 0.0874
       participant_sd: 0.0951
-      noise_sd: 0.1658
+      noise_sd: 0.1659
   lunarlander:
     state:
       teacher:

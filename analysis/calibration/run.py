@@ -107,8 +107,8 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
     header = (
         "# Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).\n"
         f"# Data: {data_dir} ({sets}): {sources}.\n"
-        "# Fit targets only: teleoperation returns and keys (agreement with the perceived rule; its lag in action\n"
-        "# space) per space, episodes taught and feedback rates per method,\n"
+        "# Fit targets only: teleoperation returns and keys (agreement with the perceived rule, but in Reacher's\n"
+        "# state space; its lag in action space) per space, episodes taught and feedback rates per method,\n"
         "# NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning\n"
         "# curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same\n"
         "# perception for teleoperation and teaching), its spread between people (variation), the TLX model.\n"
