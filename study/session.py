@@ -300,9 +300,8 @@ class ParticipantRun:
                 if delay > 0:
                     time.sleep(delay)
                 next_tick += period
-            faults.reached("step")
-            if participant.realtime:
                 starts.append(time.perf_counter())
+            faults.reached("step")
             frame = env.render() if participant.render_mode else None
             fb = participant.feedback(StepView(t, k, obs, task, last_action, frame))
             if fb.end_condition:

@@ -349,14 +349,18 @@ class Store:
         return StoreError(f"cannot write the study database {self.path}: {exc}; {hint}")
 
     def close(self) -> None:
+        """Flush the queued steps and wait for the file work (a failed checkpoint write does not keep the
+        steps from being written), then close."""
         try:
-            self.wait_for_files()
             self.flush_steps()
         finally:
-            if self._file_writer is not None:
-                self._file_writer.shutdown(wait=True)
-                self._file_writer = None
-            self.db.close()
+            try:
+                self.wait_for_files()
+            finally:
+                if self._file_writer is not None:
+                    self._file_writer.shutdown(wait=True)
+                    self._file_writer = None
+                self.db.close()
 
     def _in_background(self, work: Callable[[], None]) -> None:
         """Run ``work`` on the store's file thread, after the file work submitted before it (FIFO); its
