@@ -3,7 +3,8 @@
 The fit reads a person's reaction from their teleoperation keys: the lag (0 to
 `analysis.calibration.agreement.MAX_LAG` steps) at which their executed actions agree best with the
 perceived rule, and that agreement (`analysis.calibration.agreement`). This script runs simulated
-people whose ``--field`` (``reaction_delay``, default, or ``error_probability``) is set, everything
+people whose ``--field`` (``reaction_delay``, default, ``error_probability``, ``press_steps`` or
+``decision_interval``) is set, everything
 else the profile's teacher for that task and space, through the same teleoperation the fit simulates
 (`analysis.calibration.simulate.TaskSimulator`), and measures their lag and agreement with the same
 function that reads the people's steps. Where a target follows the set trait, it tells people apart
@@ -36,7 +37,8 @@ from benchmarks.perception_reach import profile_teacher
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 CONDITIONS = {"state": "teleop_state", "action": "teleop_action"}
-FIELDS = {"reaction_delay": "0,2,4,6,8", "error_probability": "0,0.1,0.2,0.3,0.4"}  # field: default values
+FIELDS = {"reaction_delay": "0,2,4,6,8", "error_probability": "0,0.1,0.2,0.3,0.4", "press_steps": "1,3,5,7,9",
+          "decision_interval": "1,3,5,7,9"}  # field: default values
 
 
 def measure(teacher: dict, task_name: str, space: str, field: str, values: list[float], people: int,

@@ -197,6 +197,20 @@ def test_a_slower_simulated_reaction_shows_as_a_longer_teleoperation_lag() -> No
     assert lags[8] >= lags[1] + 5, lags  # the lag target reads the reaction delay off the keys
 
 
+def test_a_longer_press_in_cartpole_state_space_shows_as_a_longer_teleoperation_lag() -> None:
+    sim = fit.simulate.TaskSimulator(get_task("cartpole"), 1)
+    lags = {}
+    for press in (1, 9):
+        steps: list[pd.DataFrame] = []
+        params = TeacherParams(reaction_delay=2, error_probability=0.0, decision_interval=1, press_steps=press,
+                               action_model="perceived")
+        sim.run("teleop_state", params, 1, 3, stop=False, steps=steps)
+        lags[press] = fit.agreement.values(pd.concat(steps), {"cartpole": sim.task}).set_index(
+            "target")["value"]["teleop_lag/teleop_state"]
+    sim.close()
+    assert lags[9] >= lags[1] + 4, lags  # a key held down turns the model's push late
+
+
 def test_the_best_trials_are_judged_again_on_other_people_and_the_best_there_is_chosen(tmp_path: Path) -> None:
     import optuna
 
@@ -362,8 +376,17 @@ def test_teleoperation_agreement_finds_the_lag_and_counts_wrong_keys_within_epis
     assert row["target"] == "teleop_agreement/teleop_action" and row["lag"] == lag
     as_targets = agreement.values(frame, {"cartpole": task}).set_index("target")["value"]
     assert as_targets.to_dict() == {"teleop_agreement/teleop_action": row["value"], "teleop_lag/teleop_action": lag}
-    in_state = agreement.values(frame.assign(condition="teleop_state"), {"cartpole": task})
-    assert in_state["target"].tolist() == ["teleop_agreement/teleop_state"]  # no lag target where the IDM acts
+    in_state = agreement.values(frame.assign(condition="teleop_state"), {"cartpole": task}).set_index("target")
+    assert in_state["value"].to_dict() == {"teleop_agreement/teleop_state": row["value"],
+                                           "teleop_lag/teleop_state": lag}  # CartPole's state lag follows the press
+    lander = get_task("lunarlander")
+    lander_obs = rng.normal(0.0, 0.5, size=(100, lander.obs_dim))
+    lander_obs[:, 6:] = 0.0  # in flight: no leg touches
+    side = pd.DataFrame({"participant": 1, "task": "lunarlander", "condition": "teleop_state", "episode": 1,
+                         "t": np.arange(100), **{f"obs_{i}": lander_obs[:, i] for i in range(lander.obs_dim)},
+                         "action_0": rng.normal(size=100), "action_1": rng.choice([-1.0, 1.0], size=100)})
+    assert agreement.values(side, {"lunarlander": lander})["target"].tolist() == [
+        "teleop_agreement/teleop_state"]  # no lag target where the IDM's timing is the lag
     compared = (np.roll(want, lag) != 0)[lag:200].sum() + (np.roll(want, lag) != 0)[200 + lag:].sum()
     assert row["pairs"] == compared  # no pair across the episodes' boundary
     assert abs(row["value"] - (1 - wrong[want != 0].mean())) < 0.05

@@ -7,12 +7,15 @@ for everyone) says which direction the state seen then wants. A set's agreement 
 `MAX_LAG` steps between the state and the action) where the set agrees best, so a reaction delay
 does not count as disagreement; that lag is a target of its own (``teleop_lag``, in steps): a short
 reaction and a long one with a better eye can agree alike, and only the lag tells them apart. The lag
-is a target in action space only (`LAG_CONDITIONS`): there a key is the action, while in state space
-the inverse dynamics model stands between the key and the action and chooses when the action turns
-(the 2020 participants' model, not ours), so the lag there is the model's as much as the person's:
-simulated people of set reaction delay 0-8 steps show the same lag in CartPole's and Reacher's state
-space (`benchmarks/lag_recovery.py`: slopes of lag on delay -0.13 to +0.16 there, +0.59 to +1.00 in
-action space). For the same reason Reacher's state-space agreement is no target either
+is a target in action space, where a key is the action, and in CartPole's state space
+(`LAG_TARGETS`). In state space the inverse dynamics model stands between the key and the action
+and chooses when the action turns, so there the lag reads a person's trait only where it follows one
+(`benchmarks/lag_recovery.py`, simulated people of a set trait, the rest the profile's teacher): the
+reaction delay in no state space (slopes of lag on delay -0.13 to +0.16 in CartPole's and Reacher's;
++0.59 to +1.00 in action space), but how long a key stays down in CartPole's (+1.29 steps of lag per
+step of press; Reacher +0.30, LunarLander +0.16, where the lag is the model's more than the person's;
+`benchmarks/lag_recovery-press_steps.json`): a press held for many steps makes the model's push turn
+late. For the same reason Reacher's state-space agreement is no target either
 (`NOT_AGREEMENT_TARGETS`): there it stays near 0.56 whatever the keys do (0.56 with no wrong key, 0.54
 with 40 % wrong keys; elsewhere it falls by 0.22-0.60 over that range), so it measures the inverse
 dynamics model's torques, not the person's keys; `per_set` still measures it. Lapses
@@ -36,7 +39,8 @@ from tips.teachers.params import TeacherParams
 from tips.teachers.perceived import wanted_keys
 
 MAX_LAG = 15  # steps: 0.3 s at 50 Hz
-LAG_CONDITIONS = ("teleop_action",)  # where the lag is a target: the keys are the actions
+LAG_CONDITIONS = ("teleop_action",)  # where the lag is a target in every task: the keys are the actions
+LAG_TARGETS = (("cartpole", "teleop_state"),)  # (task, condition): also there, where it follows the press
 NOT_AGREEMENT_TARGETS = (("reacher", "teleop_state"),)  # (task, condition): agreement blind to wrong keys
 COMPARED = {"cartpole": (0,), "reacher": (0, 1), "lunarlander": (1,)}
 SIDE_ENGINE_OFF = 0.5  # |a1| at or below this fires no side engine (gymnasium's LunarLander)
@@ -103,10 +107,15 @@ def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["task", "target", "participant", "value", "lag", "pairs"])
 
 
+def lag_is_target(task: str, condition: str) -> bool:
+    """Whether the lag of ``task``'s ``condition`` is a fit target (`LAG_CONDITIONS`, `LAG_TARGETS`)."""
+    return condition in LAG_CONDITIONS or (task, condition) in LAG_TARGETS
+
+
 def values(steps: pd.DataFrame | None, tasks: dict[str, Task]) -> pd.DataFrame:
     """`per_set` as `targets.per_set` rows (task, target, participant, value): per set its agreement
-    (``teleop_agreement/<condition>``) and, for the `LAG_CONDITIONS`, the lag it was found at
-    (``teleop_lag/<condition>``, steps); none without steps, none for the `NOT_AGREEMENT_TARGETS`."""
+    (``teleop_agreement/<condition>``) and, where the lag is a target (`lag_is_target`), the lag it was found
+    at (``teleop_lag/<condition>``, steps); none without steps, none for the `NOT_AGREEMENT_TARGETS`."""
     columns = ["task", "target", "participant", "value"]
     if steps is None or steps.empty:
         return pd.DataFrame(columns=columns)
@@ -114,7 +123,9 @@ def values(steps: pd.DataFrame | None, tasks: dict[str, Task]) -> pd.DataFrame:
     excluded = {(task, f"teleop_agreement/{condition}") for task, condition in NOT_AGREEMENT_TARGETS}
     pairs = zip(sets["task"], sets["target"], strict=True)
     sets = sets.loc[np.array([pair not in excluded for pair in pairs], dtype=bool)]
-    lagged = sets[sets["target"].isin([f"teleop_agreement/{c}" for c in LAG_CONDITIONS])]
+    conditions = sets["target"].str.replace("teleop_agreement/", "", regex=False)
+    lagged = sets.loc[np.array([lag_is_target(t, c) for t, c in zip(sets["task"], conditions, strict=True)],
+                               dtype=bool)]
     lags = lagged.assign(target=lagged["target"].str.replace("teleop_agreement/", "teleop_lag/", regex=False),
                          value=lagged["lag"].astype(float))
     return pd.concat([sets[columns], lags[columns]], ignore_index=True)

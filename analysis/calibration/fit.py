@@ -3,7 +3,8 @@
 Stages, per task of the people's store:
 
 1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` and
-   ``teleop_agreement`` and, in action space, its ``teleop_lag`` (where the people's steps were recorded:
+   ``teleop_agreement`` and, in action space and CartPole's state space, its ``teleop_lag`` (where the
+   people's steps were recorded:
    `agreement`) of the space's
    teleoperation condition (short teleoperation runs, ``perception_teleop_episodes``, no teaching): a cheap
    first estimate, where stage 2 starts;
@@ -78,14 +79,14 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 11  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 12  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
 # 7: the error probability varies between people too;
 # 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them);
 # 9: the lag of teleoperation's agreement, a target beside it; 10: that lag in action space only;
-# 11: no agreement target in Reacher's state space
+# 11: no agreement target in Reacher's state space; 12: the lag a target in CartPole's state space too
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 

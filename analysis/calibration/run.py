@@ -108,10 +108,11 @@ def calibrate_store(data_dir: Path | str, out: Path | str, settings: fit.Setting
         "# Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).\n"
         f"# Data: {data_dir} ({sets}): {sources}.\n"
         "# Fit targets only: teleoperation returns and keys (agreement with the perceived rule, but in Reacher's\n"
-        "# state space; its lag in action space) per space, episodes taught and feedback rates per method,\n"
-        "# NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning\n"
-        "# curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same\n"
-        "# perception for teleoperation and teaching), its spread between people (variation), the TLX model.\n"
+        "# state space; its lag in action space and CartPole's state space) per space, episodes taught and\n"
+        "# feedback rates per method, NASA-TLX per subscale and condition. Never the outcomes of teaching (policy\n"
+        "# performance, learning curves, BC): those are what this profile predicts. Per task and feedback space\n"
+        "# one teacher (the same perception for teleoperation and teaching), its spread between people\n"
+        "# (variation), the TLX model.\n"
     )
     out.write_text(header + yaml.safe_dump(result.profile, sort_keys=False), encoding="utf-8")
     fit_json = fit_record_path(out)

@@ -15,7 +15,7 @@ never targets, they are what the calibrated model predicts):
 - ``teleop_agreement/<condition>``: where the teleoperated steps were recorded, the share of them whose
   action goes the way the perceived rule wants (`agreement`, which computes it: `per_set` reads episodes);
 - ``teleop_lag/<condition>``: with it, the lag in steps (state to action) at which the set agrees best
-  (action-space teleoperation only: `agreement.LAG_CONDITIONS`).
+  (action-space teleoperation, and CartPole's state space: `agreement.lag_is_target`).
 """
 
 from __future__ import annotations
