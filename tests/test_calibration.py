@@ -7,6 +7,7 @@ import json
 import math
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -195,6 +196,25 @@ def test_a_slower_simulated_reaction_shows_as_a_longer_teleoperation_lag() -> No
             "target")["value"]["teleop_lag/teleop_action"]
     sim.close()
     assert lags[8] >= lags[1] + 5, lags  # the lag target reads the reaction delay off the keys
+
+
+def test_each_simulated_person_of_the_fit_explores_on_their_own_and_in_any_order() -> None:
+    task = get_task("cartpole", n_explore=200, fdm_epochs=2)
+    sim = fit.simulate.TaskSimulator(task, 1)
+
+    def fdm(agent: Any) -> np.ndarray:
+        return next(agent.dynamics.model.parameters()).detach().numpy().copy()
+
+    tips_1, teleop_1, tips_2 = sim.agent("tips", 1), sim.agent("teleop_state", 1), sim.agent("tips", 2)
+    assert np.array_equal(fdm(tips_1), fdm(teleop_1))  # one exploration per person, as in a study's set
+    assert not np.array_equal(fdm(tips_1), fdm(tips_2))  # another person, another exploration
+    params = TeacherParams(action_model="perceived", min_episodes=2)
+    first = [sim.run("teleop_state", params, person, 2, stop=False) for person in (1, 2)]
+    sim.close()
+    other = fit.simulate.TaskSimulator(task, 1)
+    later = [other.run("teleop_state", params, person, 2, stop=False) for person in (2, 1)]
+    other.close()
+    assert first == later[::-1]  # a person's runs do not depend on who was simulated before
 
 
 def test_a_longer_press_in_cartpole_state_space_shows_as_a_longer_teleoperation_lag() -> None:

@@ -86,7 +86,8 @@ OBJECTIVE_VERSION = 12  # 2: joint perception and teaching studies on whole runs
 # 7: the error probability varies between people too;
 # 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them);
 # 9: the lag of teleoperation's agreement, a target beside it; 10: that lag in action space only;
-# 11: no agreement target in Reacher's state space; 12: the lag a target in CartPole's state space too
+# 11: no agreement target in Reacher's state space; 12: the lag a target in CartPole's state space too, and each
+# simulated person explores on their own (`simulate.TaskSimulator`)
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 

@@ -1,10 +1,14 @@
 """Cheap in-memory simulations of people for the fit: no store, no evaluation rollouts.
 
-One `TaskSimulator` per task and process. Agents that explore before their first episode (TIPS,
-state-space teleoperation) explore and fit their first FDM once; every simulated person starts from
-a copy of that agent (a tiny setting of the fit: the exploration does not depend on the person).
-Episodes are seeded from (seed, person, method), teachers from the same, so a trial's simulation is
-a function of its parameters and the seed.
+One `TaskSimulator` per task and process. As in a study's set, each simulated person has an exploration
+phase of their own (the N_e samples and the first FDM fit, seeded from (seed, person)), which both their
+exploring conditions (TIPS, state-space teleoperation) start from, and a policy of their own (seeded from
+(seed, person, method) too). Each is made the first time the person is simulated and copied from then on, so
+every trial meets a person with the same exploration: trials differ by their parameters alone. (With one
+exploration shared by every simulated person, a fit's state-space returns all carried that one FDM's
+luck: Reacher's state-space teleoperation, the same teacher and people, averaged 0.33-0.54 over five
+exploration seeds.) Episodes are seeded from (seed, person, method), teachers from the same, so a
+trial's simulation is a function of its parameters and the seed.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import pandas as pd
 
 from analysis.calibration.targets import EPISODE_COLUMNS
 from tips.agents import get_method, make_agent
+from tips.dynamics import explore_once
 from tips.lean_step import step_of
 from tips.rollout import episode_seeds, run_episode
 from tips.tasks import Task
@@ -28,6 +33,7 @@ def _seed(*parts: int) -> int:
 
 
 METHOD_CODE = {"teleop_action": 1, "teleop_state": 2, "dcoach": 3, "tips": 4}
+EXPLORATION_CODE, AGENT_CODE = 5, 6  # streams of a person beside their episodes and teacher
 
 
 class _Recording:
@@ -57,31 +63,40 @@ class _Recording:
 
 
 class TaskSimulator:
-    """Runs simulated people on one task; prepared agents are cached per method."""
+    """Runs simulated people on one task; explorations are cached per person, prepared agents per method
+    and person."""
 
     def __init__(self, task: Task, seed: int, lean: bool = True) -> None:
         self.task = task
         self.seed = seed
-        self._prepared: dict[str, Any] = {}
+        self._prepared: dict[tuple[str, int], Any] = {}
+        self._explored: dict[int, dict[str, Any]] = {}
         self._env = task.make_env()
         # with ``lean``, the episodes step through `tips.lean_step` where it knows the environment: the same
         # values as its own step, without gymnasium's Python around the physics
         self.step = step_of(self._env, lean)
 
-    def agent(self, method: str) -> Any:
-        """A fresh copy of the method's agent after its exploration phase."""
-        if method not in self._prepared:
-            agent = make_agent(method, self.task, _seed(self.seed, METHOD_CODE[method]))
-            agent.prepare(self._env)
-            self._prepared[method] = agent
-        return copy.deepcopy(self._prepared[method])
+    def agent(self, method: str, person: int) -> Any:
+        """A fresh copy of ``person``'s agent of the method after their exploration phase."""
+        key = (method, person)
+        if key not in self._prepared:
+            agent = make_agent(method, self.task, _seed(self.seed, person, METHOD_CODE[method], AGENT_CODE))
+            agent.prepare(self._env, self.exploration(person) if agent.explores else None)
+            self._prepared[key] = agent
+        return copy.deepcopy(self._prepared[key])
+
+    def exploration(self, person: int) -> dict[str, Any]:
+        """``person``'s exploration phase (`tips.dynamics.explore_once`), shared by their exploring agents."""
+        if person not in self._explored:
+            self._explored[person] = explore_once(self.task, _seed(self.seed, person, EXPLORATION_CODE), self._env)
+        return self._explored[person]
 
     def run(self, method: str, params: TeacherParams, person: int, max_episodes: int,
             stop: bool = True, steps: list[pd.DataFrame] | None = None) -> list[dict[str, Any]]:
         """One person's condition of ``method``: episodes until the teacher stops (``stop``) or the cap; each
         episode's steps appended to ``steps`` when given."""
         spec = get_method(method)
-        agent = self.agent(method) if steps is None else _Recording(self.agent(method))
+        agent = self.agent(method, person) if steps is None else _Recording(self.agent(method, person))
         seed = _seed(self.seed, person, METHOD_CODE[method])
         teacher = make_teacher(spec.teacher, self.task, params, seed)
         rows = []
