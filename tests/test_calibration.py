@@ -320,12 +320,12 @@ def test_a_teaching_study_teleoperates_as_many_episodes_as_the_people_did_drawn_
                      "variation": {}}  # a sloppy teleoperator: every episode's return its own
     sim = fit.simulate.TaskSimulator(get_task("cartpole"), 1)
     rows: list[dict] = []
+    counted = fit.with_teleop_counts(profile, counts)
+    drawn = fit.draws.stratified_teachers(counted["teacher"], counted["variation"], settings.seed, fit.fit_people(job))
     for person in fit.fit_people(job):
-        counted = fit.with_teleop_counts(profile, counts)
-        drawn = fit.draw_teacher(counted["teacher"], counted["variation"], settings.seed, person)
-        rows += sim.run("teleop_action", drawn, person, 50, stop=True)
+        rows += sim.run("teleop_action", drawn[person], person, 50, stop=True)
     episodes = pd.DataFrame(rows).groupby("participant")
-    assert set(episodes.size()) <= set(range(1, 6)) and episodes.size().nunique() > 1  # drawn from the range
+    assert set(episodes.size()) <= set(range(1, 6)) and episodes.size().nunique() >= 4  # drawn over the range
     assert episodes["normalised_return"].nunique().max() > 1
     values = fit.simulate_people(job, sim, profile, fit.fit_people(job))
     sim.close()
@@ -719,3 +719,24 @@ def test_the_acceptance_reads_the_fit_record_of_the_profile_it_checks(
     hour = [b for b in bigger["bars"] if "within an hour" in b["text"]]
     assert len(hour) == 1 and not hour[0]["met"]
     assert f"people_teaching={fit.Settings().people_teaching + 3}; 123 s" in hour[0]["text"]
+
+
+def test_the_fit_draws_a_group_of_simulated_people_stratified_over_each_range() -> None:
+    from analysis.calibration import draws
+
+    people = range(1, 9)
+    variation = {"reaction_delay": [1, 8], "error_probability": [0.0, 0.4]}
+    state = draws.stratified_teachers({"reaction_delay": 3}, variation, 0, people)
+    action = draws.stratified_teachers({"dead_band_scale": 2.0}, {"reaction_delay": [0, 7]}, 0, people)
+    delays = sorted(state[p].reaction_delay for p in people)
+    assert delays == list(range(1, 9))  # eight people over eight integers: each exactly once
+    errors = np.array([state[p].error_probability for p in people])
+    assert sorted(np.floor(errors / 0.05).astype(int).tolist()) == list(range(8))  # one per stratum of 0.05
+    assert all(action[p].reaction_delay == state[p].reaction_delay - 1 for p in people)  # same quantile in both
+    assert all(action[p].dead_band_scale == 2.0 for p in people)  # not varied: the teacher's
+    again = draws.stratified_teachers({"reaction_delay": 3}, variation, 0, people)
+    assert again == state  # a function of the seed and the group
+    other = draws.stratified_teachers({"reaction_delay": 3}, variation, 1, people)
+    assert [other[p].reaction_delay for p in people] != [state[p].reaction_delay for p in people]
+    many = np.array([q for seed in range(400) for q in draws.quantiles(seed, range(1, 4), "x").values()])
+    assert abs(many.mean() - 0.5) < 0.02 and abs((many < 0.25).mean() - 0.25) < 0.03  # each person uniform

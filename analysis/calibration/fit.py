@@ -30,6 +30,11 @@ Stages, per task of the people's store:
    episodes, minutes) of a check simulation of the fitted teachers, with no per-method or per-space
    constant; the between-person and answer noise from the people's residuals.
 
+Every group of simulated people (a trial's, the selection's below, the check simulation's) draws the
+profile's variation stratified over the group (`draws`: each person uniform over each range, the group
+covering it), so that a few people stand for the spread between people with less luck; the check
+simulation's people are other than the trials' (another seed for their draws and their simulator).
+
 A study's best trial on a few simulated people is partly its luckiest, so its best few trials (3, a
 `Settings` field) are simulated again with other simulated people (6, or as many as a trial's where
 those are more), and the best of them there is chosen; its loss there is the study's loss (with none
@@ -62,10 +67,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.calibration import agreement, simulate, space, targets
+from analysis.calibration import agreement, draws, simulate, space, targets
 from study.errors import UsageError
 from study.executors import worker_start
-from study.teacher_profile import draw_teacher
 from tips.seeding import stable_hash
 from tips.tasks import Task, get_task
 from tips.teachers.tlx import (
@@ -87,7 +91,8 @@ OBJECTIVE_VERSION = 12  # 2: joint perception and teaching studies on whole runs
 # 8: simulated people teleoperate as many episodes as the people did (drawn as the profile draws them);
 # 9: the lag of teleoperation's agreement, a target beside it; 10: that lag in action space only;
 # 11: no agreement target in Reacher's state space; 12: the lag a target in CartPole's state space too, and each
-# simulated person explores on their own (`simulate.TaskSimulator`)
+# simulated person explores on their own (`simulate.TaskSimulator`); a group of simulated people draws the
+# variation stratified (`draws`), and the check simulation's people are others than the trials'
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -183,8 +188,9 @@ def simulate_people(job: Job, sim: simulate.TaskSimulator, profile: dict[str, An
     n = teleop_episodes(job)
     # None: as the fitted profile will have it, the teacher stops teleoperating at this person's drawn count
     profile = with_teleop_counts(profile, job.teleop) if n is None else profile
+    teachers = draws.stratified_teachers(profile["teacher"], profile["variation"], s.seed, people)
     for person in people:
-        params = draw_teacher(profile["teacher"], profile["variation"], s.seed, person)
+        params = teachers[person]
         rows += sim.run(teleop, params, person, job.cap if n is None else n, stop=n is None, steps=steps)
         if job.stage == "teaching":
             rows += sim.run(job.unit, params, person, teaching_episodes(s, job.cap))
@@ -593,10 +599,14 @@ def _check_task(job: tuple[str, dict[str, Any], dict[str, Any], Settings, int]) 
     sim = simulate.TaskSimulator(get_task(name, **over), settings.seed + 1)
     rows: list[dict[str, Any]] = []
     steps: list[pd.DataFrame] = []
-    for person in range(1, settings.people + 1):
+    people = range(1, settings.people + 1)
+    # other people than the trials': the simulator's seed and the draws' seed are both the fit's + 1
+    teachers = {sp: draws.stratified_teachers(prof[sp]["teacher"], prof[sp]["variation"], settings.seed + 1, people)
+                for sp in ("action", "state")}
+    for person in people:
         for method, sp in (("teleop_action", "action"), ("teleop_state", "state"), ("dcoach", "action"),
                            ("tips", "state")):
-            params = draw_teacher(prof[sp]["teacher"], prof[sp]["variation"], settings.seed, person)
+            params = teachers[sp][person]
             teleop = method.startswith("teleop")
             if not teleop:
                 rows += sim.run(method, params, person, teaching_episodes(settings, cap))
