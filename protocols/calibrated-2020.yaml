@@ -1,10 +1,11 @@
 # Simulated participants calibrated on people by `study calibrate` (do not edit by hand: run it again).
 # Data: /tmp/s25/people (cartpole 5 sets, reacher 4 sets, lunarlander 2 sets): tips2020 import of /work/shared/legacy-2020, files sha256 05f83e1dfdd8dd28.
 # Fit targets only: teleoperation returns and keys (agreement with the perceived rule, but in Reacher's
-# state space; its lag in action space) per space, episodes taught and feedback rates per method,
-# NASA-TLX per subscale and condition. Never the outcomes of teaching (policy performance, learning
-# curves, BC): those are what this profile predicts. Per task and feedback space one teacher (the same
-# perception for teleoperation and teaching), its spread between people (variation), the TLX model.
+# state space; its lag in action space and CartPole's state space) per space, episodes taught and
+# feedback rates per method, NASA-TLX per subscale and condition. Never the outcomes of teaching (policy
+# performance, learning curves, BC): those are what this profile predicts. Per task and feedback space
+# one teacher (the same perception for teleoperation and teaching), its spread between people
+# (variation), the TLX model.
 calibration:
   optimiser: optuna 5.1.0 TPESampler (multivariate, seeded per study)
   settings:
@@ -18,21 +19,21 @@ calibration:
     workers: 2
     select: 3
     select_people: 6
-  seconds: 3892.5
+  seconds: 3156.9
   storage: calibrated-2020.optuna.db
   loss:
-    cartpole/perception/state: 2.3075
-    cartpole/perception/action: 3.8386
-    reacher/perception/state: 0.3091
-    reacher/perception/action: 1.2728
-    lunarlander/perception/state: 5.2484
-    lunarlander/perception/action: 1.3299
-    cartpole/teaching/tips: 6.1354
-    cartpole/teaching/dcoach: 6.503
-    reacher/teaching/tips: 0.9686
-    reacher/teaching/dcoach: 2.3692
-    lunarlander/teaching/tips: 9.5676
-    lunarlander/teaching/dcoach: 17.7676
+    cartpole/perception/state: 3.3032
+    cartpole/perception/action: 1.4108
+    reacher/perception/state: 0.0295
+    reacher/perception/action: 0.7697
+    lunarlander/perception/state: 6.9523
+    lunarlander/perception/action: 2.289
+    cartpole/teaching/tips: 8.1816
+    cartpole/teaching/dcoach: 5.6779
+    reacher/teaching/tips: 0.8645
+    reacher/teaching/dcoach: 1.3484
+    lunarlander/teaching/tips: 8.6563
+    lunarlander/teaching/dcoach: 13.4435
   trials:
     cartpole/perception/state: 48
     cartpole/perception/action: 48
@@ -62,42 +63,42 @@ tasks:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 5
-        dead_band_scale: 2.2285
-        feedback_probability: 0.7017
-        error_probability: 0.3683
-        decision_interval: 2
-        press_steps: 7
-        engagement: 0.4845
-        fatigue: 0.0212
-        thinning: 0.578
-        min_episodes: 12
-        patience: 21
-        satisfied_return: 1.1211
+        reaction_delay: 4
+        dead_band_scale: 3.4512
+        feedback_probability: 0.2225
+        error_probability: 0.3789
+        decision_interval: 4
+        press_steps: 6
+        engagement: 1.0
+        fatigue: 0.0
+        thinning: 0.5
+        min_episodes: 4
+        patience: 5
+        satisfied_return: 1.2
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 1
-        - 9
+        - 3
+        - 5
         dead_band_scale:
-        - 0.3939
-        - 4.0631
+        - 2.5795
+        - 4.3229
         feedback_probability:
         - 0.2
-        - 1.0
+        - 0.2787
         error_probability:
-        - 0.0651
+        - 0.2832
         - 0.4
         engagement:
-        - 0.0856
-        - 0.8834
+        - 0.7474
+        - 1.0
         min_episodes:
+        - 1
         - 8
-        - 16
         patience:
-        - 14
-        - 28
+        - 1
+        - 10
         teleop_episodes:
         - 1
         - 44
@@ -105,35 +106,35 @@ tasks:
       teacher:
         action_model: perceived
         reaction_delay: 0
-        dead_band_scale: 0.3617
-        feedback_probability: 0.5061
-        error_probability: 0.0148
-        decision_interval: 2
+        dead_band_scale: 1.7869
+        feedback_probability: 0.5623
+        error_probability: 0.0741
+        decision_interval: 1
         press_steps: 6
-        engagement: 1.0
-        fatigue: 0.0
-        thinning: 0.5
-        min_episodes: 6
+        engagement: 0.4846
+        fatigue: 0.1055
+        thinning: 0.5995
+        min_episodes: 11
         patience: 5
-        satisfied_return: 1.2
+        satisfied_return: 1.0609
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
         dead_band_scale:
-        - 0.3403
-        - 0.3831
+        - 1.356
+        - 2.2178
         feedback_probability:
-        - 0.4761
-        - 0.536
+        - 0.4267
+        - 0.6979
         error_probability:
-        - 0.0139
-        - 0.0156
+        - 0.0563
+        - 0.092
         engagement:
-        - 0.9409
-        - 1.0
+        - 0.3678
+        - 0.6014
         min_episodes:
-        - 2
-        - 10
+        - 5
+        - 17
         patience:
         - 2
         - 8
@@ -142,19 +143,19 @@ tasks:
         - 25
     tlx:
       base:
-        mental: 0.1397
-        physical: 0.0
-        temporal: 0.0744
+        mental: 0.3514
+        physical: 0.0525
+        temporal: 0.1893
         performance: 0.0
-        effort: 0.0341
+        effort: 0.09
         frustration: 0.1757
-      feedback_weight: 0.7644
+      feedback_weight: 0.3303
       performance_weight: 0.4383
-      duration_weight: 0.1146
+      duration_weight: 0.3133
       error_weight: 0.0
-      time_weight: 0.3822
+      time_weight: 1.0
       participant_sd: 0.1009
-      noise_sd: 0.1356
+      noise_sd: 0.1425
   reacher:
     state:
       teacher:
@@ -164,31 +165,31 @@ tasks:
         satisfied_return: 10.0
         satisfied_episodes: 1
         reaction_delay: 8
-        dead_band_scale: 2.2853
-        feedback_probability: 0.5936
-        error_probability: 0.2019
-        decision_interval: 6
-        press_steps: 9
-        engagement: 0.032
-        fatigue: 0.0266
-        thinning: 0.7576
+        dead_band_scale: 1.1529
+        feedback_probability: 0.47
+        error_probability: 0.1474
+        decision_interval: 3
+        press_steps: 4
+        engagement: 0.0505
+        fatigue: 0.0179
+        thinning: 0.8414
         teleop_episodes: 6
       variation:
         reaction_delay:
         - 4
         - 10
         dead_band_scale:
-        - 1.0338
-        - 3.5367
+        - 0.6243
+        - 1.6815
         feedback_probability:
-        - 0.2685
-        - 0.9187
+        - 0.2545
+        - 0.6855
         error_probability:
-        - 0.0913
-        - 0.3124
+        - 0.0798
+        - 0.2151
         engagement:
-        - 0.02
-        - 0.0495
+        - 0.0273
+        - 0.0736
         teleop_episodes:
         - 3
         - 8
@@ -200,46 +201,46 @@ tasks:
         satisfied_return: 10.0
         satisfied_episodes: 1
         reaction_delay: 0
-        dead_band_scale: 5.9739
-        feedback_probability: 0.3324
-        error_probability: 0.018
-        decision_interval: 4
+        dead_band_scale: 3.4849
+        feedback_probability: 0.4252
+        error_probability: 0.0116
+        decision_interval: 2
         press_steps: 4
-        engagement: 0.5879
-        fatigue: 0.0971
-        thinning: 0.5807
+        engagement: 0.193
+        fatigue: 0.0939
+        thinning: 0.372
         teleop_episodes: 7
       variation:
         dead_band_scale:
-        - 1.6811
-        - 8.0
+        - 0.7408
+        - 6.2289
         feedback_probability:
         - 0.2
-        - 0.5712
+        - 0.76
         error_probability:
-        - 0.0051
-        - 0.0309
+        - 0.0025
+        - 0.0207
         engagement:
-        - 0.1655
-        - 1.0
+        - 0.041
+        - 0.345
         teleop_episodes:
         - 5
         - 8
     tlx:
       base:
-        mental: 0.5072
-        physical: 0.4194
-        temporal: 0.3756
+        mental: 0.5465
+        physical: 0.5052
+        temporal: 0.4614
         performance: 0.0
-        effort: 0.4194
+        effort: 0.5052
         frustration: 0.2087
-      feedback_weight: 0.507
+      feedback_weight: 0.2703
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.0874
+      time_weight: 0.0469
       participant_sd: 0.0951
-      noise_sd: 0.1659
+      noise_sd: 0.1716
   lunarlander:
     state:
       teacher:
@@ -248,32 +249,32 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 3
-        dead_band_scale: 4.7201
-        feedback_probability: 0.928
-        error_probability: 0.1068
+        reaction_delay: 1
+        dead_band_scale: 6.3995
+        feedback_probability: 0.8963
+        error_probability: 0.0892
         decision_interval: 1
         press_steps: 4
-        engagement: 0.3691
-        fatigue: 0.0131
-        thinning: 0.48
+        engagement: 0.4171
+        fatigue: 0.013
+        thinning: 0.4669
         teleop_episodes: 19
       variation:
         reaction_delay:
-        - 1
-        - 5
+        - 0
+        - 2
         dead_band_scale:
-        - 2.3596
-        - 7.0805
+        - 2.3469
+        - 8.0
         feedback_probability:
-        - 0.4639
+        - 0.3287
         - 1.0
         error_probability:
-        - 0.0534
-        - 0.1602
+        - 0.0327
+        - 0.1456
         engagement:
-        - 0.1845
-        - 0.5536
+        - 0.153
+        - 0.6813
         teleop_episodes:
         - 17
         - 21
@@ -284,44 +285,47 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 3
-        dead_band_scale: 2.0099
-        feedback_probability: 0.7593
-        error_probability: 0.0353
+        reaction_delay: 5
+        dead_band_scale: 2.6705
+        feedback_probability: 0.7237
+        error_probability: 0.0795
         decision_interval: 6
-        press_steps: 7
-        engagement: 0.434
-        fatigue: 0.0008
-        thinning: 0.2634
+        press_steps: 8
+        engagement: 1.0
+        fatigue: 0.0
+        thinning: 0.5
         teleop_episodes: 18
       variation:
+        reaction_delay:
+        - 3
+        - 7
         dead_band_scale:
-        - 1.7816
-        - 2.2382
+        - 1.6851
+        - 3.6558
         feedback_probability:
-        - 0.6731
-        - 0.8455
+        - 0.4567
+        - 0.9908
         error_probability:
-        - 0.0313
-        - 0.0393
+        - 0.0502
+        - 0.1089
         engagement:
-        - 0.3847
-        - 0.4833
+        - 0.631
+        - 1.0
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.6843
-        physical: 0.6308
-        temporal: 0.5058
+        mental: 0.7058
+        physical: 0.6644
+        temporal: 0.5394
         performance: 0.1944
-        effort: 0.6308
+        effort: 0.6644
         frustration: 0.6194
-      feedback_weight: 0.2039
+      feedback_weight: 0.1702
       performance_weight: 0.1257
       duration_weight: 0.0
       error_weight: 0.0
-      time_weight: 0.0575
+      time_weight: 0.04
       participant_sd: 0.109
-      noise_sd: 0.1252
+      noise_sd: 0.1264

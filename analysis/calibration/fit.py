@@ -100,10 +100,10 @@ METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 class Settings:
     """The size of the fit. ``budget``: Optuna trials per study (4 studies per task)."""
 
-    budget: int = 48  # 18-65 min on 2 cores for the 2020 store (5 people, 3 tasks) as the machine's speed varies
+    budget: int = 48  # 31-65 min on 2 workers of 2 cores for the 2020 store (5 people, 3 tasks) as the machine varies
     seed: int = 0
-    people: int = 4  # simulated people per trial of a perception study, and of the check simulation
-    people_teaching: int = 3  # simulated people per trial of a teaching study
+    people: int = 8  # simulated people per trial of a perception study, and of the check simulation
+    people_teaching: int = 6  # simulated people per trial of a teaching study (twice 4 / 3: judged better, fit_noise)
     teleop_episodes: int | None = None  # per simulated person of a teaching study and the check (None: the people's)
     perception_teleop_episodes: int | None = 3  # per simulated person of a perception study (None: the people's)
     horizon: int | None = None  # teaching episodes per person and trial, people's runs cut there too (None: whole)
