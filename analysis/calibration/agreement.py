@@ -10,8 +10,9 @@ reaction and a long one with a better eye can agree alike, and only the lag tell
 is a target in action space, where a key is the action, and in CartPole's state space
 (`LAG_TARGETS`). In state space the inverse dynamics model stands between the key and the action
 and chooses when the action turns, so there the lag reads a person's trait only where it follows one
-(`benchmarks/lag_recovery.py`, simulated people of a set trait, the rest the profile's teacher): the
-reaction delay in no state space (slopes of lag on delay -0.13 to +0.16 in CartPole's and Reacher's;
+(`benchmarks/lag_recovery.py`, simulated people of a set trait, the rest a profile's teacher; measured
+with the profile fitted before this target): the reaction delay in no state space (slopes of lag on
+delay -0.13 to +0.16 in CartPole's and Reacher's;
 +0.59 to +1.00 in action space), but how long a key stays down in CartPole's (+1.29 steps of lag per
 step of press; Reacher +0.30, LunarLander +0.16, where the lag is the model's more than the person's;
 `benchmarks/lag_recovery-press_steps.json`): a press held for many steps makes the model's push turn
