@@ -4,10 +4,8 @@ Stages, per task of the people's store:
 
 1. perception (per feedback space): `space.PERCEPTION` and their spread, on ``teleop_return`` and
    ``teleop_agreement`` and, in action space and CartPole's state space, its ``teleop_lag`` (where the
-   people's steps were recorded:
-   `agreement`) of the space's
-   teleoperation condition (short teleoperation runs, ``perception_teleop_episodes``, no teaching): a cheap
-   first estimate, where stage 2 starts;
+   people's steps were recorded: `agreement`) of the space's teleoperation condition (short teleoperation
+   runs, ``perception_teleop_episodes``, no teaching): a cheap first estimate, where stage 2 starts;
 2. teaching (per method, jointly with the perception of the method's space): `space.PERCEPTION`,
    `space.teaching_params` and one spread, on the space's teleoperation targets and the method's
    ``episodes``, ``feedback_first`` and ``feedback_run``; every simulated person teleoperates and
