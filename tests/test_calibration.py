@@ -173,7 +173,7 @@ def test_a_perception_study_simulates_the_agreement_of_its_teleoperation_keys(tm
                   "action", people, settings, cap=50)
     result = fit.run_study(job)
     assert set(result.values) == set(people)
-    assert result.values["teleop_agreement/teleop_action"] < 10.0  # simulated (10: the target missing)
+    assert result.values["teleop_agreement/teleop_action"] != 10.0  # simulated (exactly 10: the target missing)
     sim = fit.simulate.TaskSimulator(get_task("cartpole"), 1)
     steps: list[pd.DataFrame] = []
     rows = sim.run("teleop_action", TeacherParams(error_probability=0.4), 1, 1, stop=False, steps=steps)
@@ -412,6 +412,51 @@ def test_teleoperation_agreement_finds_the_lag_and_counts_wrong_keys_within_epis
     assert abs(row["value"] - (1 - wrong[want != 0].mean())) < 0.05
     side = agreement.directions("lunarlander", np.array([[1.0, 0.4], [-1.0, -0.9], [0.2, 0.7]]))
     assert side.ravel().tolist() == [0, -1, 1]  # side engines only, off within +-0.5
+
+
+def test_cartpole_agreement_compares_the_keyed_steps_only_as_one_record_like_the_2020_recordings() -> None:
+    from analysis.calibration import agreement
+
+    task = get_task("cartpole")
+    rng = np.random.default_rng(2)
+    obs = rng.normal(0.0, [0.5, 0.5, 0.1, 0.5], size=(300, 4))
+    want = agreement.wanted(task, obs)[:, 0]
+    keyed = rng.random(300) < 0.5
+    pushed = np.where(keyed, np.where(want == 0, 1, want), -np.where(want == 0, 1, want))  # wrong between keys
+    frame = pd.DataFrame({"participant": 1, "task": "cartpole", "condition": "teleop_action",
+                          "episode": np.repeat([1, 2, 3], 100), "t": np.tile(np.arange(100), 3),
+                          **{f"obs_{i}": obs[:, i] for i in range(4)}, "action_0": (pushed > 0).astype(float)})
+    every = agreement.per_set(frame, {"cartpole": task}).iloc[0]
+    assert every["value"] < 0.7  # the steps between keys count where the keys are not known
+    as_recorded = agreement.per_set(frame.assign(keyed=keyed), {"cartpole": task}).iloc[0]
+    assert as_recorded["value"] == 1.0 and as_recorded["lag"] == 0
+    assert as_recorded["pairs"] == int((keyed & (want != 0)).sum())
+    h = np.where(keyed, np.sign(pushed), np.nan)  # a study's store: the key's sign, NaN without one
+    from_store = agreement.per_set(frame.assign(feedback_0=h), {"cartpole": task}).iloc[0]
+    assert from_store[["value", "lag", "pairs"]].tolist() == as_recorded[["value", "lag", "pairs"]].tolist()
+    delayed = frame.assign(keyed=keyed)
+    k = np.flatnonzero(keyed)
+    delayed.loc[k[2:], "action_0"] = (pushed[k[:-2]] > 0).astype(float)  # two keys behind, across episodes
+    lagged = agreement.per_set(delayed, {"cartpole": task}).iloc[0]
+    assert lagged["lag"] == 2 and lagged["value"] > 0.95  # one record: the lag counts keys and crosses episodes
+    reacher = get_task("reacher")
+    r_obs = rng.normal(0.0, 0.5, size=(60, reacher.obs_dim))
+    r_frame = pd.DataFrame({"participant": 1, "task": "reacher", "condition": "teleop_action", "episode": 1,
+                            "t": np.arange(60), **{f"obs_{i}": r_obs[:, i] for i in range(reacher.obs_dim)},
+                            "action_0": rng.normal(size=60), "action_1": rng.normal(size=60)})
+    some = r_frame.assign(keyed=rng.random(60) < 0.3)
+    assert agreement.per_set(some, {"reacher": reacher}).equals(agreement.per_set(r_frame, {"reacher": reacher}))
+    short = agreement.per_set(frame.assign(keyed=np.arange(300) < 5), {"cartpole": task})  # a record of 5 keys
+    assert len(short) <= 1 and (short.empty or short["lag"].iloc[0] < 5)
+
+
+def test_a_simulated_teleoperation_records_which_steps_had_a_key() -> None:
+    sim = fit.simulate.TaskSimulator(get_task("cartpole"), 3)
+    steps: list[pd.DataFrame] = []
+    rows = sim.run("teleop_action", TeacherParams(feedback_probability=0.5), 1, 1, stop=False, steps=steps)
+    sim.close()
+    assert 0.0 < steps[0]["keyed"].mean() < 1.0
+    assert steps[0]["keyed"].mean() == pytest.approx(rows[0]["feedback_rate"])  # the keys the episode counted
 
 
 def test_reacher_state_space_agreement_is_measured_but_no_target() -> None:

@@ -27,6 +27,15 @@ measured alike whatever the rule gets wrong.
 Compared dimensions: CartPole its push (the action is always a push: with no key the 2020 code,
 like ours, pushed at random), Reacher both joints (no torque: no direction), LunarLander its side
 engines only (its main engine is either fired or not, and teleoperation has no key to cut it).
+
+Which steps are compared is the 2020 recordings' (`KEYED_RECORDINGS`): its CartPole teleoperation kept
+only the steps with a key held, in both spaces, as one record per run (the recordings hold 5-66 % of the
+steps their episodes' returns count, which in CartPole are the steps; Reacher's and LunarLander's hold
+every step). So in CartPole only the keyed steps are compared, as one record per set in their order, on
+people and on simulated steps alike wherever the keys are known (a ``keyed`` column, or ``feedback_*``
+columns as a study's store has them; an imported 2020 record is keyed already): measured on every step, a
+simulated state-space teleoperator that pressed rarely agreed 0.97 with the rule through the inverse
+dynamics model's own pushes between its keys, and 0.25 on its keys alone.
 """
 
 from __future__ import annotations
@@ -44,6 +53,7 @@ LAG_CONDITIONS = ("teleop_action",)  # where the lag is a target in every task: 
 LAG_TARGETS = (("cartpole", "teleop_state"),)  # (task, condition): also there, where it follows the press
 NOT_AGREEMENT_TARGETS = (("reacher", "teleop_state"),)  # (task, condition): agreement blind to wrong keys
 COMPARED = {"cartpole": (0,), "reacher": (0, 1), "lunarlander": (1,)}
+KEYED_RECORDINGS = ("cartpole",)  # tasks whose 2020 teleoperation recordings kept only the keyed steps
 SIDE_ENGINE_OFF = 0.5  # |a1| at or below this fires no side engine (gymnasium's LunarLander)
 
 
@@ -78,7 +88,7 @@ def best_lag_agreement(want: np.ndarray, did: np.ndarray, runs: np.ndarray) -> t
     """(agreement, lag, pairs) at the lag in 0..`MAX_LAG` with the highest agreement; ``runs`` labels the
     contiguous stretches (episodes) a lag must not cross. NaN agreement where no pair is compared."""
     best = (float("nan"), 0, 0)
-    for lag in range(MAX_LAG + 1):
+    for lag in range(min(MAX_LAG, len(runs) - 1) + 1):  # a lag past the record pairs nothing
         same_run = runs[lag:] == runs[:len(runs) - lag]
         w, d = want[:len(want) - lag][same_run], did[lag:][same_run]
         both = (w != 0) & (d != 0)
@@ -99,13 +109,27 @@ def per_set(steps: pd.DataFrame, tasks: dict[str, Task]) -> pd.DataFrame:
     for (task_name, participant, condition), g in teleop.groupby(["task", "participant", "condition"], sort=True):
         task = tasks[task_name]
         g = g.sort_values(["episode", "t"], na_position="first")
+        runs = g["episode"].fillna(-1).to_numpy()
+        keys = keyed(g)
+        if task_name in KEYED_RECORDINGS and keys is not None:
+            g, runs = g[keys], np.zeros(int(keys.sum()))  # as 2020 recorded it: the keyed steps, one record
         obs = g[[f"obs_{i}" for i in range(task.obs_dim)]].to_numpy(dtype=np.float64)
         actions = g[[c for c in g.columns if c.startswith("action_")]].to_numpy(dtype=np.float64)
-        runs = g["episode"].fillna(-1).to_numpy()
         share, lag, pairs = best_lag_agreement(wanted(task, obs), directions(task_name, actions), runs)
         if pairs:
             rows.append((task_name, f"teleop_agreement/{condition}", int(participant), share, lag, pairs))
     return pd.DataFrame(rows, columns=["task", "target", "participant", "value", "lag", "pairs"])
+
+
+def keyed(steps: pd.DataFrame) -> np.ndarray | None:
+    """Per step whether a key was held: the ``keyed`` column, else any ``feedback_*`` value; None where
+    the steps do not say (an imported 2020 record, which holds what it recorded)."""
+    if "keyed" in steps.columns:
+        return steps["keyed"].to_numpy(dtype=bool)
+    feedback = [c for c in steps.columns if c.startswith("feedback_")]
+    if not feedback:
+        return None
+    return np.isfinite(steps[feedback].to_numpy(dtype=np.float64)).any(axis=1)  # NaN: no key
 
 
 def lag_is_target(task: str, condition: str) -> bool:

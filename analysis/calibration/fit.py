@@ -81,7 +81,7 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 12  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 13  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
@@ -90,7 +90,8 @@ OBJECTIVE_VERSION = 12  # 2: joint perception and teaching studies on whole runs
 # 9: the lag of teleoperation's agreement, a target beside it; 10: that lag in action space only;
 # 11: no agreement target in Reacher's state space; 12: the lag a target in CartPole's state space too, and each
 # simulated person explores on their own (`simulate.TaskSimulator`); a group of simulated people draws the
-# variation stratified (`draws`), and the check simulation's people are others than the trials'
+# variation stratified (`draws`), and the check simulation's people are others than the trials';
+# 13: CartPole's agreement and lag on the keyed steps only, as the 2020 recordings hold them (`agreement`)
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 

@@ -37,17 +37,20 @@ EXPLORATION_CODE, AGENT_CODE = 5, 6  # streams of a person beside their episodes
 
 
 class _Recording:
-    """An agent whose every chosen action is kept with the observation it was chosen for."""
+    """An agent whose every chosen action is kept with the observation it was chosen for and whether a
+    key was held."""
 
     def __init__(self, agent: Any) -> None:
         self.agent = agent
         self.obs: list[np.ndarray] = []
         self.actions: list[np.ndarray] = []
+        self.keyed: list[bool] = []
 
     def act(self, obs: np.ndarray, feedback: Any) -> Any:
         action = self.agent.act(obs, feedback)
         self.obs.append(np.asarray(obs, dtype=np.float64))
         self.actions.append(np.atleast_1d(np.asarray(action, dtype=np.float64)))
+        self.keyed.append(bool(feedback.given))
         return action
 
     def __getattr__(self, name: str) -> Any:
@@ -55,11 +58,11 @@ class _Recording:
 
     def take(self, participant: int, task: str, condition: str, episode: int) -> pd.DataFrame:
         """The episode's steps as `analysis.calibration.agreement.per_set` reads them; the record starts anew."""
-        obs, actions = np.array(self.obs), np.array(self.actions)
-        self.obs, self.actions = [], []
+        obs, actions, keyed = np.array(self.obs), np.array(self.actions), np.array(self.keyed, dtype=bool)
+        self.obs, self.actions, self.keyed = [], [], []
         return pd.DataFrame({"participant": participant, "task": task, "condition": condition, "episode": episode,
                              "t": np.arange(len(obs)), **{f"obs_{i}": obs[:, i] for i in range(obs.shape[1])},
-                             **{f"action_{j}": actions[:, j] for j in range(actions.shape[1])}})
+                             **{f"action_{j}": actions[:, j] for j in range(actions.shape[1])}, "keyed": keyed})
 
 
 class TaskSimulator:
