@@ -33,9 +33,10 @@ only the steps with a key held, in both spaces, as one record per run (the recor
 steps their episodes' returns count, which in CartPole are the steps; Reacher's and LunarLander's hold
 every step). So in CartPole only the keyed steps are compared, as one record per set in their order, on
 people and on simulated steps alike wherever the keys are known (a ``keyed`` column, or ``feedback_*``
-columns as a study's store has them; an imported 2020 record is keyed already): measured on every step, a
-simulated state-space teleoperator that pressed rarely agreed 0.97 with the rule through the inverse
-dynamics model's own pushes between its keys, and 0.25 on its keys alone.
+columns as a study's store has them; an imported 2020 record is keyed already): measured on every step,
+the simulated state-space teleoperators of a profile fitted before this rule, who pressed rarely, agreed
+0.89 with the rule through the inverse dynamics model's own pushes between their keys, and 0.52 on their
+keys alone (the people 0.88).
 """
 
 from __future__ import annotations
