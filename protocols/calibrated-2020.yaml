@@ -19,17 +19,17 @@ calibration:
     workers: 2
     select: 3
     select_people: 6
-  seconds: 3156.9
+  seconds: 3410.2
   storage: calibrated-2020.optuna.db
   loss:
-    cartpole/perception/state: 3.3032
-    cartpole/perception/action: 1.4108
+    cartpole/perception/state: 4.5305
+    cartpole/perception/action: 5.3277
     reacher/perception/state: 0.0295
     reacher/perception/action: 0.7697
     lunarlander/perception/state: 6.9523
     lunarlander/perception/action: 2.289
-    cartpole/teaching/tips: 8.1816
-    cartpole/teaching/dcoach: 5.6779
+    cartpole/teaching/tips: 7.9471
+    cartpole/teaching/dcoach: 17.0927
     reacher/teaching/tips: 0.8645
     reacher/teaching/dcoach: 1.3484
     lunarlander/teaching/tips: 8.6563
@@ -63,99 +63,102 @@ tasks:
     state:
       teacher:
         action_model: perceived
-        reaction_delay: 4
-        dead_band_scale: 3.4512
-        feedback_probability: 0.2225
-        error_probability: 0.3789
-        decision_interval: 4
-        press_steps: 6
-        engagement: 1.0
-        fatigue: 0.0
-        thinning: 0.5
-        min_episodes: 4
-        patience: 5
-        satisfied_return: 1.2
+        reaction_delay: 5
+        dead_band_scale: 0.4182
+        feedback_probability: 0.9127
+        error_probability: 0.073
+        decision_interval: 1
+        press_steps: 2
+        engagement: 0.8328
+        fatigue: 0.0622
+        thinning: 0.2307
+        min_episodes: 8
+        patience: 24
+        satisfied_return: 0.7459
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 3
-        - 5
+        - 2
+        - 8
         dead_band_scale:
-        - 2.5795
-        - 4.3229
+        - 0.25
+        - 0.6877
         feedback_probability:
-        - 0.2
-        - 0.2787
+        - 0.3244
+        - 1.0
         error_probability:
-        - 0.2832
-        - 0.4
+        - 0.026
+        - 0.1201
         engagement:
-        - 0.7474
+        - 0.296
         - 1.0
         min_episodes:
         - 1
-        - 8
+        - 15
         patience:
-        - 1
-        - 10
+        - 3
+        - 45
         teleop_episodes:
         - 1
         - 44
     action:
       teacher:
         action_model: perceived
-        reaction_delay: 0
-        dead_band_scale: 1.7869
-        feedback_probability: 0.5623
-        error_probability: 0.0741
-        decision_interval: 1
-        press_steps: 6
-        engagement: 0.4846
-        fatigue: 0.1055
-        thinning: 0.5995
-        min_episodes: 11
-        patience: 5
-        satisfied_return: 1.0609
+        reaction_delay: 4
+        dead_band_scale: 3.5612
+        feedback_probability: 0.9857
+        error_probability: 0.2903
+        decision_interval: 2
+        press_steps: 4
+        engagement: 0.724
+        fatigue: 0.0159
+        thinning: 0.3698
+        min_episodes: 6
+        patience: 2
+        satisfied_return: 1.0806
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
-        dead_band_scale:
-        - 1.356
-        - 2.2178
-        feedback_probability:
-        - 0.4267
-        - 0.6979
-        error_probability:
-        - 0.0563
-        - 0.092
-        engagement:
-        - 0.3678
-        - 0.6014
-        min_episodes:
-        - 5
-        - 17
-        patience:
-        - 2
+        reaction_delay:
+        - 0
         - 8
+        dead_band_scale:
+        - 0.3932
+        - 6.7291
+        feedback_probability:
+        - 0.2
+        - 1.0
+        error_probability:
+        - 0.0321
+        - 0.4
+        engagement:
+        - 0.0799
+        - 1.0
+        min_episodes:
+        - 1
+        - 11
+        patience:
+        - 1
+        - 4
         teleop_episodes:
         - 10
         - 25
     tlx:
       base:
-        mental: 0.3514
-        physical: 0.0525
-        temporal: 0.1893
+        mental: 0.2097
+        physical: 0.0668
+        temporal: 0.2034
         performance: 0.0
-        effort: 0.09
+        effort: 0.1043
         frustration: 0.1757
-      feedback_weight: 0.3303
+      feedback_weight: 0.5638
       performance_weight: 0.4383
-      duration_weight: 0.3133
+      duration_weight: 0.3127
       error_weight: 0.0
-      time_weight: 1.0
+      time_weight: 0.0
       participant_sd: 0.1009
-      noise_sd: 0.1425
+      noise_sd: 0.1528
   reacher:
     state:
       teacher:
