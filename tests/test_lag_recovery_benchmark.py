@@ -15,9 +15,19 @@ PROFILE = ROOT / "protocols" / "calibrated-2020.yaml"
 
 
 def test_the_lag_follows_a_set_delay_in_cartpole_action_space(tmp_path: Path, capsys) -> None:
+    # a careful teacher of its own (how far the shipped profile's keys read a delay is what the benchmark
+    # measures, not what this test asserts)
+    data = yaml.safe_load(PROFILE.read_text())
+    careful = {"error_probability": 0.0, "dead_band_scale": 1.0, "feedback_probability": 1.0,
+               "decision_interval": 1, "press_steps": 1}
+    for space in ("state", "action"):
+        data["tasks"]["cartpole"][space]["teacher"].update(careful)
+        data["tasks"]["cartpole"][space]["variation"] = {}
+    profile = tmp_path / "careful.yaml"
+    profile.write_text(yaml.safe_dump(data))
     out = tmp_path / "lag.json"
-    code = lag_recovery.main(["--tasks", "cartpole", "--values", "0,8", "--people", "3", "--episodes", "3",
-                              "--out", str(out)])
+    code = lag_recovery.main(["--profile", str(profile), "--tasks", "cartpole", "--values", "0,8", "--people", "3",
+                              "--episodes", "3", "--out", str(out)])
     assert code == 0
     record = json.loads(out.read_text())
     lags: dict[tuple[str, int], list[int]] = {}
