@@ -10,16 +10,17 @@ reaction and a long one with a better eye can agree alike, and only the lag tell
 is a target in action space, where a key is the action, and in CartPole's state space
 (`LAG_TARGETS`). In state space the inverse dynamics model stands between the key and the action
 and chooses when the action turns, so there the lag reads a person's trait only where it follows one
-(`benchmarks/lag_recovery.py`, simulated people of a set trait, the rest a profile's teacher; measured
-with the profile fitted before this target): the reaction delay in no state space (slopes of lag on
-delay -0.13 to +0.16 in CartPole's and Reacher's; +0.59 to +1.00 in action space), but how long a key
-stays down in CartPole's (+1.29 steps of lag per step of press; Reacher +0.30, LunarLander +0.16,
-where the lag is the model's more than the person's; `benchmarks/lag_recovery-press_steps.json`): a
-press held for many steps makes the model's push turn late. For the same reason Reacher's state-space
-agreement is no target either
-(`NOT_AGREEMENT_TARGETS`): there it stays near 0.56 whatever the keys do (0.56 with no wrong key, 0.54
-with 40 % wrong keys; elsewhere it falls by 0.22-0.60 over that range), so it measures the inverse
-dynamics model's torques, not the person's keys; `per_set` still measures it. Lapses
+(`benchmarks/lag_recovery.py`, simulated people of a set trait, the rest a profile's teacher). Measured
+on every step with the teachers fitted before this target, it followed the reaction delay in no state
+space (slopes of lag on delay -0.13 to +0.16 in CartPole's and Reacher's; +0.59 to +1.00 in action
+space), but how long a key stays down in CartPole's (+1.29 steps of lag per step of press; Reacher
++0.30, LunarLander +0.16, where the lag is the model's more than the person's): a press held for many
+steps makes the model's push turn late. With CartPole's keys compared as recorded (below) and the
+teachers fitted so, CartPole's state-space lag follows the delay (+0.93) and the press (+0.38). For the
+same reason as the lag, Reacher's state-space agreement is no target
+(`NOT_AGREEMENT_TARGETS`): there it hardly moves whatever the keys do (by 0.02-0.05 from no wrong key
+to 40 % wrong keys; elsewhere by 0.10-0.60), so it measures the inverse dynamics model's torques, not
+the person's keys; `per_set` still measures it. Lapses
 (no key) and keys inside the dead band are not compared; wrong keys and keys the rule would not press
 the other way are. The same function reads people's imported steps and simulated ones, so both are
 measured alike whatever the rule gets wrong.
