@@ -33,8 +33,13 @@ def test_a_simulated_participant_completes_demo_in_order_with_tlx(tmp_path: Path
     assert set(conditions["status"]) == {"completed"}
     episodes = t["episodes"]
     assert (episodes["practice"] == 1).sum() == protocol.episodes.practice
-    per_condition = episodes[episodes["practice"] == 0].groupby("condition").size()
-    assert per_condition.to_dict() == {c: protocol.episodes.max_per_condition for c in order}
+    designed = episodes[episodes["practice"] == 0].sort_values("episode")
+    cap = protocol.episodes.max_per_condition
+    for condition in order:  # to the cap, or until the simulated teacher chose to stop after an episode
+        own = designed[designed["condition"] == condition]
+        assert 1 <= len(own) <= cap, (condition, len(own))
+        assert len(own) == cap or own["participant_stopped"].iloc[-1] == 1, (condition, len(own))
+        assert (own["participant_stopped"].iloc[:-1].fillna(0) == 0).all()  # no episode after a stop
     assert sorted(t["questionnaires"]["condition"]) == sorted(order)
     # the evaluation after every episode of the learning methods, none for teleoperation
     evaluated = set(t["evaluations"]["condition"])
