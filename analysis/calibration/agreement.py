@@ -52,7 +52,7 @@ from tips.teachers.perceived import wanted_keys
 
 MAX_LAG = 15  # steps: 0.3 s at 50 Hz
 LAG_CONDITIONS = ("teleop_action",)  # where the lag is a target in every task: the keys are the actions
-LAG_TARGETS = (("cartpole", "teleop_state"),)  # (task, condition): also there, where it follows the press
+LAG_TARGETS = (("cartpole", "teleop_state"),)  # (task, condition): also there, where it reads the person
 NOT_AGREEMENT_TARGETS = (("reacher", "teleop_state"),)  # (task, condition): agreement blind to wrong keys
 COMPARED = {"cartpole": (0,), "reacher": (0, 1), "lunarlander": (1,)}
 KEYED_RECORDINGS = ("cartpole",)  # tasks whose 2020 teleoperation recordings kept only the keyed steps
