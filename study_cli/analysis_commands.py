@@ -8,6 +8,7 @@ these commands runs, so that every other command starts about a second sooner.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from study.errors import UsageError
 from study.executors import make_executor
@@ -20,11 +21,23 @@ def progress(message: str) -> None:
     console.print(message, markup=False)
 
 
+def outside_the_data(out: str | None, data_dir: Path) -> None:
+    """UsageError where ``--out`` is the study's data directory or inside it: a report and its cache are
+    never written among the participants' data."""
+    if out is None:
+        return
+    target, data = Path(out).resolve(), Path(data_dir).resolve()
+    if target == data or data in target.parents:
+        raise UsageError(f"--out {out}: inside the study's data directory {data_dir}; reports and their caches "
+                         "are written outside the participants' data: give a folder outside it")
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     """Write the HTML report (figures, tables, statistics) and print its path."""
     from analysis.report import build_report
 
     protocol, data_dir = locate_study(args.protocol, args.data_dir)
+    outside_the_data(args.out, data_dir)
     executor = None
     if not args.skip_baselines and (args.executor != "process" or args.address is not None):
         executor = make_executor(args.executor, args.workers, args.address, packages=("tips", "study", "analysis"))
@@ -50,6 +63,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
     if formats is None:
         raise UsageError(f"--format {args.format!r}: expected a comma-separated list of {', '.join(FORMATS)}")
     protocol, data_dir = locate_study(args.protocol, args.data_dir)
+    outside_the_data(args.out, data_dir)
     files, notes = write_paper_figures(data_dir, protocol, args.out, formats, progress=progress)
     for note in notes:
         progress(f"note: {note}")

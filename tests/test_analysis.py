@@ -290,6 +290,21 @@ def test_several_protocol_versions_and_earlier_attempts_are_reported(simulated, 
     assert "a changed description" in text  # the stored version of the latest session is the one analysed
 
 
+@pytest.mark.parametrize("command", ["analyze", "figures"])
+def test_a_report_inside_the_data_directory_is_refused_and_the_store_untouched(simulated, tmp_path: Path,
+                                                                             command: str) -> None:
+    protocol, data = simulated
+    copy = tmp_path / "data"
+    shutil.copytree(data, copy)
+    before = {p.relative_to(copy): p.read_bytes() for p in copy.rglob("*") if p.is_file()}
+    result = study(command, "--protocol", str(protocol), "--data-dir", str(copy), "--out", str(copy / "report"),
+                   check=False)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "--out" in errors[0] and str(copy) in errors[0]
+    assert {p.relative_to(copy): p.read_bytes() for p in copy.rglob("*") if p.is_file()} == before
+
+
 @pytest.mark.parametrize("damage", ["garbage", "not-a-study", "empty", "missing"])
 def test_a_corrupted_or_empty_store_is_one_clear_error_and_exit_2(damage: str, tmp_path: Path) -> None:
     data = tmp_path / "data"
