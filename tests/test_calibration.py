@@ -166,6 +166,32 @@ def test_the_fit_driver_is_seeded_and_resumes_its_optuna_study(tmp_path: Path) -
                               {"teleop_return/teleop_action": (0.6, 0.1)}, settings, 50))
 
 
+def test_cheap_studies_get_more_trials_beginning_with_more_random_ones(tmp_path: Path) -> None:
+    import optuna
+
+    settings = fit.Settings(budget=3, seed=1, people=2, perception_teleop_episodes=1, select=0, cheap_factor=2)
+    people = {"teleop_return/teleop_action": (0.5, 0.1)}
+
+    def job(task: str, stage: str, unit: str) -> fit.Job:
+        return fit.Job(f"sqlite:///{tmp_path / 's.db'}", f"{task}/{stage}/{unit}", stage, task, {}, unit, people,
+                       settings, cap=50)
+
+    jobs = [job("cartpole", "perception", "action"), job("cartpole", "perception", "state"),
+            job("reacher", "teaching", "tips")]
+    seconds = [fit.trial_seconds(j) for j in jobs]
+    assert seconds[0] * settings.cheap_ratio <= seconds[2] < seconds[1] * settings.cheap_ratio
+    assert [j.budget for j in fit.study_trials(jobs, max(seconds))] == [6, 3, 3]
+    assert [j.budget for j in fit.study_trials(jobs, seconds[1])] == [3, 3, 3]  # cheap only beside a dear one
+    unknown = job("pendulum", "perception", "state")  # a task not measured: estimated, state space dearer
+    assert fit.trial_seconds(unknown) > fit.trial_seconds(job("pendulum", "perception", "action")) > 0
+    assert [fit.startup_trials(j) for j in fit.study_trials(jobs, max(seconds))] == [6, 3, 3]
+    long = dataclasses.replace(jobs[0], trials=40)
+    assert fit.startup_trials(long) == 10  # a quarter of a cheap study's trials drawn at random
+    result = fit.run_study(fit.study_trials(jobs, max(seconds))[0])
+    assert result.trials == 6
+    assert len(optuna.load_study(study_name=jobs[0].name, storage=jobs[0].storage).trials) == 6
+
+
 def test_a_perception_study_simulates_the_agreement_of_its_teleoperation_keys(tmp_path: Path) -> None:
     people = {"teleop_return/teleop_action": (0.5, 0.1), "teleop_agreement/teleop_action": (0.85, 0.05)}
     settings = fit.Settings(budget=2, seed=1, people=2, perception_teleop_episodes=1, select=0)
@@ -649,10 +675,12 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     study("calibrate", "--data", str(mini_people), "--out", str(out), *size)
     again = yaml.safe_load(out.read_text())
     assert again["tasks"] == profile["tasks"]  # the complete studies resumed: the same fit
-    assert set(again["calibration"]["resumed_trials"].values()) == {1}
     record = json.loads(out.with_suffix(".fit.json").read_text())["studies"]
-    assert {s["resumed"] for s in record} == {1}
-    assert {s["selected"] for s in record} == {0} and all(math.isfinite(s["trial_loss"]) for s in record)
+    # CartPole's action-space perception is cheap beside its TIPS teaching: cheap_factor times the budget
+    trials = {s["name"]: s["trials"] for s in record}
+    assert trials == {**{s["name"]: 1 for s in record}, "cartpole/perception/action": fit.Settings().cheap_factor}
+    assert again["calibration"]["resumed_trials"] == trials and {s["name"]: s["resumed"] for s in record} == trials
+    assert all(0 <= s["selected"] < trials[s["name"]] and math.isfinite(s["trial_loss"]) for s in record)
     perception = {s["name"]: s["parts"] for s in record}["cartpole/perception/action"]
     assert set(perception) == {"teleop_return/teleop_action", "teleop_agreement/teleop_action",
                                "teleop_lag/teleop_action"}  # the steps' too

@@ -57,7 +57,7 @@ import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -109,6 +109,8 @@ class Settings:
     workers: int = 1
     select: int = 3  # a study's best trials simulated again with ``select_people`` other people; the best then wins
     select_people: int = 6  # at least as many as a trial's people: a noisier judgement than the trials' would not help
+    cheap_factor: int = 4  # trials of a cheap study (`study_trials`), in units of ``budget``
+    cheap_ratio: float = 30.0  # a study is cheap where its trial costs at most 1/cheap_ratio of the fit's dearest
 
 
 @dataclass
@@ -128,6 +130,11 @@ class Job:
     also: tuple[dict[str, Any], ...] = ()  # more trials enqueued after the first: changes to its values
     fixed: dict[str, Any] = field(default_factory=dict)  # teacher fields set, not searched (`space.stop_rule_fixed`)
     teleop: dict[str, Any] = field(default_factory=dict)  # the people's teleoperation episodes (`teleop_counts`)
+    trials: int | None = None  # this study's trials (None: ``settings.budget``; `study_trials` sets it in a fit)
+
+    @property
+    def budget(self) -> int:
+        return self.settings.budget if self.trials is None else self.trials
 
 
 @dataclass
@@ -213,7 +220,10 @@ def with_teleop_counts(profile: dict[str, Any], counts: dict[str, Any]) -> dict[
 
 
 def run_study(job: Job) -> StudyResult:
-    """Run (or resume) one study to ``settings.budget`` trials; the best profile and its loss."""
+    """Run (or resume) one study to ``job.budget`` trials; the best profile and its loss. A study of more
+    trials than ``settings.budget`` (a cheap one, `study_trials`) begins with a quarter of them drawn at
+    random (seeded) rather than 6: its landscape may have more than one valley, and TPE's few first draws
+    settle in the first it meets (CartPole's action-space teleoperation: `benchmarks/perception_reach`)."""
     import optuna
     import torch
 
@@ -235,7 +245,7 @@ def run_study(job: Job) -> StudyResult:
     searched = {p.name for p in params} | set(varied)
     start = {k: v for k, v in {**start, **job.start}.items() if k in searched}
     sampler = optuna.samplers.TPESampler(seed=job.settings.seed + stable_hash(job.name) % 100_000,
-                                         multivariate=True, n_startup_trials=min(6, job.settings.budget))
+                                         multivariate=True, n_startup_trials=startup_trials(job))
     study = optuna.create_study(study_name=job.name, storage=open_storage(job.storage), sampler=sampler,
                                 direction="minimize", load_if_exists=True)
     made_of = json.loads(json.dumps(objective_of(job)))  # as the storage gives it back
@@ -273,8 +283,8 @@ def run_study(job: Job) -> StudyResult:
         return loss
 
     done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-    if done < job.settings.budget:
-        study.optimize(objective, n_trials=job.settings.budget - done)
+    if done < job.budget:
+        study.optimize(objective, n_trials=job.budget - done)
     complete = sorted((t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE),
                       key=lambda t: (float(t.value), t.number))
     best, loss, parts = complete[0], float(complete[0].value), dict(complete[0].user_attrs)
@@ -289,6 +299,13 @@ def run_study(job: Job) -> StudyResult:
     return StudyResult(job.name, profile_for(dict(best.params)), loss, len(complete),
                        time.perf_counter() - started, {k: float(v) for k, v in parts.items()},
                        dict(best.params), done, best.number, float(best.value))
+
+
+def startup_trials(job: Job) -> int:
+    """Random trials before TPE models the losses: 6, or a quarter of a cheap study's (`run_study`)."""
+    if job.budget > job.settings.budget:
+        return max(6, job.budget // 4)
+    return min(6, job.budget)
 
 
 def _judge_again(job: Job, study: Any, sim: simulate.TaskSimulator, trial: Any, profile: dict[str, Any]
@@ -503,7 +520,7 @@ def _pool_map(fn: Callable[[Job], StudyResult], jobs: list[Job], workers: int) -
     if workers <= 1 or len(jobs) <= 1:
         return [fn(j) for j in jobs]
     # the longest studies first, so that the pool ends together
-    order = sorted(range(len(jobs)), key=lambda i: -_expected_cost(jobs[i]))
+    order = sorted(range(len(jobs)), key=lambda i: -trial_seconds(jobs[i]) * jobs[i].budget)
     with _pool(workers) as pool:
         futures = {i: pool.submit(fn, jobs[i]) for i in order}
         return [futures[i].result() for i in range(len(jobs))]
@@ -516,10 +533,40 @@ def _pool(workers: int) -> ProcessPoolExecutor:
                                initargs=(os.getpid(),))
 
 
-def _expected_cost(job: Job) -> float:
-    per_step = {"cartpole": 1.0, "reacher": 3.0, "lunarlander": 2.0}.get(job.task, 1.0)
+# Seconds per trial of each study of the 2020 store's fit at the default settings on 2 workers of a 2-core
+# machine (its fit record: each study's seconds over its 48 trials, the judging of its finalists included).
+# They order the pool's studies and say which are cheap (`study_trials`); a study not here is estimated.
+TRIAL_SECONDS: dict[tuple[str, str, str], float] = {
+    ("cartpole", "perception", "state"): 1.31, ("cartpole", "perception", "action"): 0.15,
+    ("reacher", "perception", "state"): 6.67, ("reacher", "perception", "action"): 1.29,
+    ("lunarlander", "perception", "state"): 3.35, ("lunarlander", "perception", "action"): 0.23,
+    ("cartpole", "teaching", "tips"): 11.7, ("cartpole", "teaching", "dcoach"): 1.21,
+    ("reacher", "teaching", "tips"): 38.6, ("reacher", "teaching", "dcoach"): 24.3,
+    ("lunarlander", "teaching", "tips"): 37.3, ("lunarlander", "teaching", "dcoach"): 6.6,
+}
+
+
+def trial_seconds(job: Job) -> float:
+    """A trial's expected seconds (`TRIAL_SECONDS`; else from its episodes, state space dearer: its simulated
+    people learn a model of the dynamics as they go), for the default numbers of simulated people."""
+    known = TRIAL_SECONDS.get((job.task, job.stage, job.unit))
+    if known is not None:
+        return known
+    space_name = job.unit if job.stage == "perception" else METHOD_SPACE[job.unit]
     teleop = teleop_episodes(job) or job.teleop.get("teleop_episodes", 1)
-    return per_step * (teleop + teaching_episodes(job.settings, job.cap) if job.stage == "teaching" else teleop)
+    episodes = teleop + teaching_episodes(job.settings, job.cap) if job.stage == "teaching" else teleop
+    return 0.05 * episodes * (8.0 if space_name == "state" else 1.0)
+
+
+def study_trials(jobs: list[Job], dearest: float) -> list[Job]:
+    """``jobs`` with their trials: ``budget``, and ``cheap_factor`` times it for a cheap study, one whose trial
+    costs at most 1/``cheap_ratio`` of ``dearest`` (the fit's dearest trial, `trial_seconds`). The fit's time
+    is its dearest studies'; a search of 7-15 parameters in 48 trials can stop short of what more trials
+    find (CartPole's action space: `benchmarks/perception_reach`), and where a trial costs next to nothing
+    the longer search costs next to nothing."""
+    return [replace(j, trials=j.settings.budget * (j.settings.cheap_factor
+                                                   if trial_seconds(j) * j.settings.cheap_ratio <= dearest else 1))
+            for j in jobs]
 
 
 def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task], overrides: dict[str, dict[str, Any]],
@@ -537,12 +584,17 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
     counts = {(t, sp): teleop_counts(episodes, t, SPACE_OF_TELEOP[sp], cap) for t in tasks for sp in SPACE_OF_TELEOP}
     jobs = [perception_job(url, t, sp, cut, overrides[t], counts[(t, sp)], settings, cap)
             for t in tasks for sp in ("state", "action")]
-    say(f"perception: {len(jobs)} studies of {settings.budget} trials")
+
+    def teaching_jobs(start: Callable[[str, str], dict[str, Any]]) -> list[Job]:
+        return [teaching_job(url, t, m, cut, overrides[t], counts[(t, sp)], fixed[(t, m)], start(t, sp), settings,
+                             cap) for t in tasks for m, sp in METHOD_SPACE.items()]
+
+    dearest = max(trial_seconds(j) for j in [*jobs, *teaching_jobs(lambda _t, _sp: {})])
+    jobs = study_trials(jobs, dearest)
+    say(f"perception: {len(jobs)} studies of {_trial_counts(jobs)} trials")
     perception = {(j.task, j.unit): r for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
-    jobs = [teaching_job(url, t, m, cut, overrides[t], counts[(t, sp)], fixed[(t, m)], perception[(t, sp)].params,
-                         settings, cap)
-            for t in tasks for m, sp in METHOD_SPACE.items()]
-    say(f"teaching: {len(jobs)} studies of {settings.budget} trials")
+    jobs = study_trials(teaching_jobs(lambda t, sp: perception[(t, sp)].params), dearest)
+    say(f"teaching: {len(jobs)} studies of {_trial_counts(jobs)} trials")
     teaching = {(j.task, METHOD_SPACE[j.unit]): r
                 for j, r in zip(jobs, _pool_map(run_study, jobs, settings.workers), strict=True)}
     profile_tasks: dict[str, Any] = {}
@@ -574,6 +626,14 @@ def calibrate(episodes: pd.DataFrame, tlx: pd.DataFrame, tasks: dict[str, Task],
         "tasks": profile_tasks,
     }
     return Calibration(profile, studies, check, seconds)
+
+
+def _trial_counts(jobs: list[Job]) -> str:
+    counts = sorted({j.budget for j in jobs})
+    if len(counts) == 1:
+        return str(counts[0])
+    return " or ".join(str(c) for c in counts) + " (" + ", ".join(
+        f"{j.name} {j.budget}" for j in jobs if j.budget != jobs[0].settings.budget) + ")"
 
 
 def _check_simulation(tasks: dict[str, Task], overrides: dict[str, dict[str, Any]], profile_tasks: dict[str, Any],
