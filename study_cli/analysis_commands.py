@@ -82,8 +82,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     settings = Settings(seed=args.seed, workers=args.workers, **{k: v for k, v in given.items() if v is not None})
     run = calibrate_store(args.data, args.out, settings, tasks, progress=progress)
     check = run.calibration.check
-    progress(f"fitted in {run.calibration.seconds:.0f} s ({settings.budget} trials per study on {settings.people} "
-             f"(perception) and {settings.people_teaching} (teaching) simulated people each, seed {args.seed}); "
+    cheap = [r.name for r in run.calibration.studies if r.trials > settings.budget]
+    more = f" ({settings.cheap_factor} times as many in cheap ones: {', '.join(cheap)})" if cheap else ""
+    progress(f"fitted in {run.calibration.seconds:.0f} s ({settings.budget} trials per study{more} on "
+             f"{settings.people} (perception) and {settings.people_teaching} (teaching) simulated people each, "
+             f"seed {args.seed}); "
              f"check simulation: {int(check['passes'].sum())} of {len(check)} targets within the bar")
     progress(f"fit record: {run.fit_json}; Optuna storage (resumable): {run.storage}")
     print(run.out)

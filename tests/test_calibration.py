@@ -561,7 +561,7 @@ def test_the_perception_reach_benchmark_judges_its_best_random_profiles_and_the_
 
 def test_the_calibration_section_puts_each_target_beside_the_people_and_draws_each_task(mini_people: Path,
                                                                                       tmp_path: Path) -> None:
-    from analysis.calibration.section import section
+    from analysis.calibration.section import _more_trials, section
     from analysis.load import load_study
 
     people = load_study(mini_people)
@@ -577,6 +577,9 @@ def test_the_calibration_section_puts_each_target_beside_the_people_and_draws_ea
     assert [f["id"] for f in figures] == [f"calibration_{t}" for t in sorted(set(targets_table["task"]))]
     assert all((tmp_path / Path(p).name).exists() for f in figures for p in f["files"])
     assert "records no fit" in " ".join(sec.paragraphs)
+    assert _more_trials({"trials": {"a/perception/state": 48, "a/perception/action": 192}}, 48) == (
+        " (cheap studies more: a/perception/action 192)")
+    assert _more_trials({"trials": {"a/perception/state": 48}}, 48) == ""
 
 
 def test_calibrate_refuses_what_is_not_an_imported_store_of_people(tmp_path: Path, capsys, mini_people: Path) -> None:
@@ -662,6 +665,7 @@ def test_study_calibrate_writes_a_profile_a_protocol_runs_with_that_names_the_da
     size = ("--budget", "1", "--people", "2", "--people-teaching", "2", "--tasks", "cartpole")
     first = study("calibrate", "--data", str(mini_people), "--out", str(out), *size)
     assert "on 2 (perception) and 2 (teaching) simulated people each" in first.stdout + first.stderr
+    assert "(4 times as many in cheap ones: cartpole/perception/action)" in first.stdout + first.stderr
     profile = yaml.safe_load(out.read_text())
     recorded_size = profile["calibration"]["settings"]
     assert (recorded_size["people"], recorded_size["people_teaching"]) == (2, 2)

@@ -38,6 +38,13 @@ A study's best trial on a few simulated people is partly its luckiest, so its be
 those are more), and the best of them there is chosen; its loss there is the study's loss (with none
 to judge again: the best trial as it stands).
 
+Each study runs ``budget`` trials, and a cheap one (a trial at most 1/``cheap_ratio`` of the fit's dearest,
+by `TRIAL_SECONDS`) ``cheap_factor`` times as many, a quarter of them random draws before TPE models the
+losses (`study_trials`, `startup_trials`): at the default budget CartPole's and LunarLander's action-space
+perception and CartPole's D-COACH teaching, whose 48 trials took 7-58 s against the dearest study's 31
+minutes; with 48 trials and 6 random ones, CartPole's action-space perception settled in the worse of two
+valleys (`benchmarks/perception_reach`).
+
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
 SQLite storage file: running again with the same file resumes each study where it stopped (a

@@ -73,7 +73,8 @@ def section(people: Any, simulated: Any, figure_dir: Path) -> tuple[ReportSectio
         settings = calib.get("settings", {})
         sec.paragraphs.append(
             f"Fit: {calib.get('optimiser', 'optimiser not recorded')}; budget {settings.get('budget')} trials per "
-            f"study, seed {settings.get('seed')}, {calib.get('seconds')} s; data {calib.get('data')}"
+            f"study{_more_trials(calib, settings.get('budget'))}, seed {settings.get('seed')}, "
+            f"{calib.get('seconds')} s; data {calib.get('data')}"
             + "".join(f"; {i.get('format')} import of {i.get('source')} (files sha256 {i.get('files_sha256')})"
                       for i in calib.get("imports", [])) + ".")
         sec.items.extend(f"loss of {name}: {loss}" for name, loss in calib.get("loss", {}).items())
@@ -120,3 +121,11 @@ def section(people: Any, simulated: Any, figure_dir: Path) -> tuple[ReportSectio
                         "svg": Markup(inline_svg(svg_text(fig), f"calibration-{task}", f"Calibration targets, {task}")),
                         "files": [str(Path("figures") / p.name) for p in files]})
     return sec, figures
+
+
+def _more_trials(calib: dict[str, Any], budget: Any) -> str:
+    """Which studies ran more trials than the budget (the cheap ones), as a parenthesis; '' if none."""
+    more = {name: n for name, n in calib.get("trials", {}).items() if n != budget}
+    if not more:
+        return ""
+    return " (cheap studies more: " + ", ".join(f"{name} {n}" for name, n in more.items()) + ")"
