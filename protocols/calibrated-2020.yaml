@@ -19,30 +19,32 @@ calibration:
     workers: 2
     select: 3
     select_people: 6
-  seconds: 3410.2
+    cheap_factor: 4
+    cheap_ratio: 30.0
+  seconds: 4046.2
   storage: calibrated-2020.optuna.db
   loss:
     cartpole/perception/state: 4.5305
-    cartpole/perception/action: 5.3277
+    cartpole/perception/action: 1.0462
     reacher/perception/state: 0.0295
     reacher/perception/action: 0.7697
     lunarlander/perception/state: 6.9523
-    lunarlander/perception/action: 2.289
+    lunarlander/perception/action: 5.7825
     cartpole/teaching/tips: 7.9471
-    cartpole/teaching/dcoach: 17.0927
+    cartpole/teaching/dcoach: 9.292
     reacher/teaching/tips: 0.8645
     reacher/teaching/dcoach: 1.3484
     lunarlander/teaching/tips: 8.6563
-    lunarlander/teaching/dcoach: 13.4435
+    lunarlander/teaching/dcoach: 9.8426
   trials:
     cartpole/perception/state: 48
-    cartpole/perception/action: 48
+    cartpole/perception/action: 192
     reacher/perception/state: 48
     reacher/perception/action: 48
     lunarlander/perception/state: 48
-    lunarlander/perception/action: 48
+    lunarlander/perception/action: 192
     cartpole/teaching/tips: 48
-    cartpole/teaching/dcoach: 48
+    cartpole/teaching/dcoach: 192
     reacher/teaching/tips: 48
     reacher/teaching/dcoach: 48
     lunarlander/teaching/tips: 48
@@ -105,60 +107,60 @@ tasks:
     action:
       teacher:
         action_model: perceived
-        reaction_delay: 4
-        dead_band_scale: 3.5612
-        feedback_probability: 0.9857
-        error_probability: 0.2903
-        decision_interval: 2
-        press_steps: 4
-        engagement: 0.724
-        fatigue: 0.0159
-        thinning: 0.3698
-        min_episodes: 6
-        patience: 2
-        satisfied_return: 1.0806
+        reaction_delay: 3
+        dead_band_scale: 0.3083
+        feedback_probability: 0.9233
+        error_probability: 0.0884
+        decision_interval: 3
+        press_steps: 2
+        engagement: 0.7607
+        fatigue: 0.0084
+        thinning: 0.3827
+        min_episodes: 3
+        patience: 4
+        satisfied_return: 1.081
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 0
-        - 8
+        - 2
+        - 4
         dead_band_scale:
-        - 0.3932
-        - 6.7291
+        - 0.25
+        - 0.4179
         feedback_probability:
-        - 0.2
+        - 0.5951
         - 1.0
         error_probability:
-        - 0.0321
-        - 0.4
+        - 0.057
+        - 0.1199
         engagement:
-        - 0.0799
+        - 0.4903
         - 1.0
         min_episodes:
         - 1
-        - 11
+        - 5
         patience:
         - 1
-        - 4
+        - 7
         teleop_episodes:
         - 10
         - 25
     tlx:
       base:
-        mental: 0.2097
-        physical: 0.0668
-        temporal: 0.2034
+        mental: 0.1522
+        physical: 0.1022
+        temporal: 0.146
         performance: 0.0
-        effort: 0.1043
+        effort: 0.1397
         frustration: 0.1757
-      feedback_weight: 0.5638
+      feedback_weight: 0.6185
       performance_weight: 0.4383
-      duration_weight: 0.3127
+      duration_weight: 0.0
       error_weight: 0.0
       time_weight: 0.0
       participant_sd: 0.1009
-      noise_sd: 0.1528
+      noise_sd: 0.1385
   reacher:
     state:
       teacher:
@@ -288,47 +290,44 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 5
-        dead_band_scale: 2.6705
-        feedback_probability: 0.7237
-        error_probability: 0.0795
-        decision_interval: 6
-        press_steps: 8
-        engagement: 1.0
-        fatigue: 0.0
-        thinning: 0.5
+        reaction_delay: 0
+        dead_band_scale: 3.3683
+        feedback_probability: 0.8415
+        error_probability: 0.0428
+        decision_interval: 7
+        press_steps: 9
+        engagement: 0.5899
+        fatigue: 0.0027
+        thinning: 0.8062
         teleop_episodes: 18
       variation:
-        reaction_delay:
-        - 3
-        - 7
         dead_band_scale:
-        - 1.6851
-        - 3.6558
+        - 1.5838
+        - 5.1528
         feedback_probability:
-        - 0.4567
-        - 0.9908
-        error_probability:
-        - 0.0502
-        - 0.1089
-        engagement:
-        - 0.631
+        - 0.3957
         - 1.0
+        error_probability:
+        - 0.0201
+        - 0.0655
+        engagement:
+        - 0.2774
+        - 0.9025
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.7058
-        physical: 0.6644
-        temporal: 0.5394
+        mental: 0.6918
+        physical: 0.6394
+        temporal: 0.5144
         performance: 0.1944
-        effort: 0.6644
+        effort: 0.6394
         frustration: 0.6194
-      feedback_weight: 0.1702
+      feedback_weight: 0.2019
       performance_weight: 0.1257
       duration_weight: 0.0
       error_weight: 0.0
-      time_weight: 0.04
+      time_weight: 0.0558
       participant_sd: 0.109
-      noise_sd: 0.1264
+      noise_sd: 0.1261
