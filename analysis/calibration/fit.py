@@ -540,9 +540,11 @@ def _pool(workers: int) -> ProcessPoolExecutor:
                                initargs=(os.getpid(),))
 
 
-# Seconds per trial of each study of the 2020 store's fit at the default settings on 2 workers of a 2-core
-# machine (its fit record: each study's seconds over its 48 trials, the judging of its finalists included).
-# They order the pool's studies and say which are cheap (`study_trials`); a study not here is estimated.
+# Seconds per trial of each study of a fit of the 2020 store at the default settings, 48 trials each, on 2
+# workers of a 2-core machine (the fit record of the profile before the shipped one, 3410 s in all: each
+# study's seconds over its trials, the judging of its finalists included; the shipped fit's ran 1.1-1.3 times
+# slower on a slower day). They order the pool's studies and say which are cheap (`study_trials`), the same
+# on any machine; a study not here is estimated.
 TRIAL_SECONDS: dict[tuple[str, str, str], float] = {
     ("cartpole", "perception", "state"): 1.31, ("cartpole", "perception", "action"): 0.15,
     ("reacher", "perception", "state"): 6.67, ("reacher", "perception", "action"): 1.29,
