@@ -135,7 +135,7 @@ def test_a_spread_becomes_a_range_within_the_search_bounds() -> None:
                             {"spread": space.PERCEPTION_VARIED})
     assert "reaction_delay" not in prof["variation"]  # 0 +- 30 % is no range
     assert prof["variation"]["dead_band_scale"] == pytest.approx([0.7, 1.3])
-    params = (*space.PERCEPTION, *space.teaching_params(50))
+    params = (*space.PERCEPTION, *space.teaching_params(50, "dcoach"))
     values = {**space.PERCEPTION_START, **space.TEACHING_START, "min_episodes": 40, "stop_spread": 0.1}
     prof = space.profile_of(values, params, {"spread": space.PERCEPTION_VARIED, "stop_spread": space.STOP_VARIED})
     assert prof["variation"]["min_episodes"] == [36, 44]  # each group by its own spread
@@ -323,7 +323,7 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
     result = fit.run_study(job)
     assert result.trials == 2 and set(result.values) == set(people)
     assert result.values["teleop_return/teleop_action"] < 10.0  # teleoperation was simulated (10: target missing)
-    fitted = {p.name for p in (*space.PERCEPTION, *space.teaching_params(50))}
+    fitted = {p.name for p in (*space.PERCEPTION, *space.teaching_params(50, "dcoach"))}
     assert fitted <= set(result.profile["teacher"]) and result.profile["teacher"]["action_model"] == "perceived"
     first = optuna.load_study(study_name=job.name, storage=job.storage).trials[0].params
     assert (first["reaction_delay"], first["dead_band_scale"], first["spread"]) == (5, 2.0, 0.1)

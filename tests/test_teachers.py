@@ -232,6 +232,31 @@ def test_action_teacher_corrects_toward_the_oracle() -> None:
     assert feed(lander, [obs], last_action=np.array([0.5, 0.0]))[0].tolist() == [-1, 0]
 
 
+def test_a_perceived_dcoach_teacher_that_does_not_take_in_the_controls_presses_what_the_state_wants() -> None:
+    leaning_right = cart_obs(theta=0.2)  # the pole tips right: push right (+1)
+    perceived = replace(EXACT, action_model="perceived")
+
+    def keys(noticed: float, last_action: int, n: int = 2000) -> list:
+        teacher = make_teacher("action", CARTPOLE, replace(perceived, notices_controls=noticed), 3)
+        teacher.reset()
+        return [teacher.feedback(leaning_right, last_action).h for _ in range(n)]
+
+    assert all(h is None for h in keys(1.0, last_action=1))  # already pushing right: nothing to correct
+    assert all(h.tolist() == [1] for h in keys(1.0, last_action=0))
+    pressed = [h is not None for h in keys(0.3, last_action=1)]
+    assert within_3_sigma(float(np.mean(pressed)), 0.7, len(pressed))
+    assert all(h.tolist() == [1] for h in keys(0.3, last_action=1) if h is not None)
+    assert all(h.tolist() == [1] for h in keys(0.0, last_action=1))
+    # in LunarLander the engine already firing the wanted way is left alone only where it is noticed
+    lander = np.array([0.0, 0.5, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0])  # falling fast: the main engine wanted
+    main_on = np.array([0.9, 0.0])
+    for noticed, expected in ((1.0, None), (0.0, [1, 0])):
+        teacher = make_teacher("action", LANDER, replace(perceived, notices_controls=noticed), 0)
+        teacher.reset()
+        hs = [teacher.feedback(lander, main_on).h for _ in range(6)]
+        assert (hs[-1] is None) if expected is None else hs[-1].tolist() == expected
+
+
 def test_action_teacher_judges_the_mean_of_recent_actions() -> None:
     """A label flickering around a* (the teacher's own corrections) is not corrected again."""
     obs = reacher_obs(TARGET + np.array([0.01, 0.01]))

@@ -88,7 +88,7 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 13  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 14  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
@@ -98,7 +98,8 @@ OBJECTIVE_VERSION = 13  # 2: joint perception and teaching studies on whole runs
 # 11: no agreement target in Reacher's state space; 12: the lag a target in CartPole's state space too, and each
 # simulated person explores on their own (`simulate.TaskSimulator`); a group of simulated people draws the
 # variation stratified (`draws`), and the check simulation's people are others than the trials';
-# 13: CartPole's agreement and lag on the keyed steps only, as the 2020 recordings hold them (`agreement`)
+# 13: CartPole's agreement and lag on the keyed steps only, as the 2020 recordings hold them (`agreement`);
+# 14: D-COACH's teachers may press without taking in what the controls already do (`notices_controls`)
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -244,7 +245,8 @@ def run_study(job: Job) -> StudyResult:
         params, start = space.PERCEPTION, space.PERCEPTION_START
         varied = {"spread": space.PERCEPTION_VARIED}
     else:
-        params = tuple(p for p in (*space.PERCEPTION, *space.teaching_params(job.cap)) if p.name not in job.fixed)
+        params = tuple(p for p in (*space.PERCEPTION, *space.teaching_params(job.cap, job.unit))
+                       if p.name not in job.fixed)
         stop_varied = tuple(f for f in space.STOP_VARIED if f not in job.fixed)
         varied = {"spread": (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED),
                   **({"stop_spread": stop_varied} if stop_varied else {})}

@@ -53,9 +53,12 @@ PERCEPTION: tuple[Param, ...] = (
 )
 PERCEPTION_VARIED = ("reaction_delay", "dead_band_scale", "feedback_probability", "error_probability")
 
-def teaching_params(cap: int) -> tuple[Param, ...]:
-    """The teaching parameters; stop counts range up to the people's episode cap."""
+def teaching_params(cap: int, method: str) -> tuple[Param, ...]:
+    """The teaching parameters of ``method``; stop counts range up to the people's episode cap. D-COACH's
+    also say how often a person takes in what the controls already do (`TeacherParams.notices_controls`)."""
+    controls = (Param("notices_controls", "float", 0.0, 1.0),) if method == "dcoach" else ()
     return (
+        *controls,
         Param("engagement", "float", 0.02, 1.0, log=True),
         Param("fatigue", "float", 0.0, 0.3),
         Param("thinning", "float", 0.0, 1.0),
@@ -77,8 +80,8 @@ TEACHING_NEVER_CONTENT = 10.0  # a satisfied_return no normalised return reaches
 PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_probability": 0.8,
                     "error_probability": 0.05, "decision_interval": 1, "press_steps": 1,
                     "spread": 0.3}
-TEACHING_START = {"engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10, "patience": 5,
-                  "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3, "stop_spread": 0.3}
+TEACHING_START = {"notices_controls": 1.0, "engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10,
+                  "patience": 5, "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3, "stop_spread": 0.3}
 
 
 def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, float]:

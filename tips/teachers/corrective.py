@@ -131,7 +131,8 @@ class ActionTeacher(BaseTeacher):
     ``action_model: perceived``, a person's judgement of what is seen (`perceived`).
 
     Perceived: the wanted keys of `perceived.wanted_keys` (bands: the task's state-space dead band,
-    in what is seen), given where the controls visibly do something else (`perceived.corrective_keys`).
+    in what is seen), given where the controls visibly do something else (`perceived.corrective_keys`),
+    or, at a decision that does not take the controls in (1 - ``notices_controls``), given as they are.
     Oracle:
     a* = oracle action for the delayed observation. Continuous: h = sign(effect(a*) -
     effect(a_seen)) per dimension outside the band (`action_effect`), where a_seen is the mean of
@@ -170,6 +171,9 @@ class ActionTeacher(BaseTeacher):
             return None
         if self.params.action_model == "perceived":
             keys = perceived.wanted_keys(self.task, obs, self.look_ahead, self.seen_band, self.params)
+            noticed = self.params.notices_controls
+            if keys is not None and noticed < 1.0 and self.rng.random() >= noticed:
+                return keys  # judged on the state alone, not on what the controls already do
             seen = None if self.task.discrete else np.mean(self._actions, axis=0)
             return perceived.corrective_keys(self.task, obs, keys, last_action, seen)
         if self.task.discrete:

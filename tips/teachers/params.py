@@ -108,6 +108,10 @@ class TeacherParams:
     joint_share: float = Field(0.5, ge=0, le=1)
     """Perceived Reacher keys: a joint's key is pressed when its share of the wanted fingertip motion is
     at least this fraction of the largest joint's."""
+    notices_controls: float = Field(1.0, ge=0, le=1)
+    """Perceived D-COACH keys: P(a decision takes in what the controls already do, and presses only where
+    they do something else); otherwise the person presses the keys the state wants, as in teleoperation
+    (one CartPole push lasts 75 ms: the screen shows the cart's motion, not which key the agent chose)."""
     engagement: float = Field(1.0, gt=0, le=1)
     """Corrective teachers: P(a wanted correction is due) in the first episode, before thinning and fatigue."""
     fatigue: float = Field(0.0, ge=0, le=1)
