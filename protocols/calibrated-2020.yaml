@@ -21,7 +21,7 @@ calibration:
     select_people: 6
     cheap_factor: 4
     cheap_ratio: 30.0
-  seconds: 4046.2
+  seconds: 3815.4
   storage: calibrated-2020.optuna.db
   loss:
     cartpole/perception/state: 4.5305
@@ -31,11 +31,11 @@ calibration:
     lunarlander/perception/state: 6.9523
     lunarlander/perception/action: 5.7825
     cartpole/teaching/tips: 7.9471
-    cartpole/teaching/dcoach: 9.292
+    cartpole/teaching/dcoach: 2.0695
     reacher/teaching/tips: 0.8645
-    reacher/teaching/dcoach: 1.3484
+    reacher/teaching/dcoach: 0.7382
     lunarlander/teaching/tips: 8.6563
-    lunarlander/teaching/dcoach: 9.8426
+    lunarlander/teaching/dcoach: 29.6378
   trials:
     cartpole/perception/state: 48
     cartpole/perception/action: 192
@@ -107,39 +107,40 @@ tasks:
     action:
       teacher:
         action_model: perceived
-        reaction_delay: 3
-        dead_band_scale: 0.3083
-        feedback_probability: 0.9233
-        error_probability: 0.0884
-        decision_interval: 3
-        press_steps: 2
-        engagement: 0.7607
-        fatigue: 0.0084
-        thinning: 0.3827
+        reaction_delay: 2
+        dead_band_scale: 0.2947
+        feedback_probability: 0.9933
+        error_probability: 0.1228
+        decision_interval: 1
+        press_steps: 4
+        notices_controls: 0.9968
+        engagement: 0.808
+        fatigue: 0.0318
+        thinning: 0.5419
         min_episodes: 3
         patience: 4
-        satisfied_return: 1.081
+        satisfied_return: 1.1414
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 2
-        - 4
+        - 1
+        - 3
         dead_band_scale:
         - 0.25
-        - 0.4179
+        - 0.4144
         feedback_probability:
-        - 0.5951
+        - 0.5896
         - 1.0
         error_probability:
-        - 0.057
-        - 0.1199
+        - 0.0729
+        - 0.1727
         engagement:
-        - 0.4903
+        - 0.4796
         - 1.0
         min_episodes:
         - 1
-        - 5
+        - 6
         patience:
         - 1
         - 7
@@ -148,19 +149,19 @@ tasks:
         - 25
     tlx:
       base:
-        mental: 0.1522
-        physical: 0.1022
-        temporal: 0.146
+        mental: 0.174
+        physical: 0.124
+        temporal: 0.1677
         performance: 0.0
-        effort: 0.1397
+        effort: 0.1615
         frustration: 0.1757
-      feedback_weight: 0.6185
+      feedback_weight: 0.5427
       performance_weight: 0.4383
       duration_weight: 0.0
       error_weight: 0.0
       time_weight: 0.0
       participant_sd: 0.1009
-      noise_sd: 0.1385
+      noise_sd: 0.1347
   reacher:
     state:
       teacher:
@@ -206,46 +207,47 @@ tasks:
         satisfied_return: 10.0
         satisfied_episodes: 1
         reaction_delay: 0
-        dead_band_scale: 3.4849
-        feedback_probability: 0.4252
-        error_probability: 0.0116
-        decision_interval: 2
-        press_steps: 4
-        engagement: 0.193
-        fatigue: 0.0939
-        thinning: 0.372
+        dead_band_scale: 3.5079
+        feedback_probability: 0.4991
+        error_probability: 0.0384
+        decision_interval: 3
+        press_steps: 2
+        notices_controls: 0.7634
+        engagement: 0.4088
+        fatigue: 0.0508
+        thinning: 0.7564
         teleop_episodes: 7
       variation:
         dead_band_scale:
-        - 0.7408
-        - 6.2289
+        - 0.7623
+        - 6.2535
         feedback_probability:
         - 0.2
-        - 0.76
+        - 0.8898
         error_probability:
-        - 0.0025
-        - 0.0207
+        - 0.0083
+        - 0.0684
         engagement:
-        - 0.041
-        - 0.345
+        - 0.0888
+        - 0.7288
         teleop_episodes:
         - 5
         - 8
     tlx:
       base:
-        mental: 0.5465
-        physical: 0.5052
-        temporal: 0.4614
+        mental: 0.5071
+        physical: 0.4187
+        temporal: 0.3749
         performance: 0.0
-        effort: 0.5052
+        effort: 0.4187
         frustration: 0.2087
-      feedback_weight: 0.2703
+      feedback_weight: 0.4883
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.0469
+      time_weight: 0.0879
       participant_sd: 0.0951
-      noise_sd: 0.1716
+      noise_sd: 0.166
   lunarlander:
     state:
       teacher:
@@ -290,44 +292,48 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 0
-        dead_band_scale: 3.3683
-        feedback_probability: 0.8415
-        error_probability: 0.0428
-        decision_interval: 7
-        press_steps: 9
-        engagement: 0.5899
-        fatigue: 0.0027
-        thinning: 0.8062
+        reaction_delay: 4
+        dead_band_scale: 4.1589
+        feedback_probability: 0.7564
+        error_probability: 0.108
+        decision_interval: 6
+        press_steps: 10
+        notices_controls: 0.8227
+        engagement: 0.8498
+        fatigue: 0.0087
+        thinning: 0.4521
         teleop_episodes: 18
       variation:
+        reaction_delay:
+        - 1
+        - 7
         dead_band_scale:
-        - 1.5838
-        - 5.1528
+        - 1.4665
+        - 6.8514
         feedback_probability:
-        - 0.3957
+        - 0.2667
         - 1.0
         error_probability:
-        - 0.0201
-        - 0.0655
+        - 0.0381
+        - 0.1779
         engagement:
-        - 0.2774
-        - 0.9025
+        - 0.2996
+        - 1.0
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.6918
-        physical: 0.6394
-        temporal: 0.5144
+        mental: 0.6492
+        physical: 0.582
+        temporal: 0.457
         performance: 0.1944
-        effort: 0.6394
+        effort: 0.582
         frustration: 0.6194
-      feedback_weight: 0.2019
+      feedback_weight: 0.3066
       performance_weight: 0.1257
       duration_weight: 0.0
       error_weight: 0.0
-      time_weight: 0.0558
+      time_weight: 0.0791
       participant_sd: 0.109
-      noise_sd: 0.1261
+      noise_sd: 0.1249

@@ -543,10 +543,11 @@ def _pool(workers: int) -> ProcessPoolExecutor:
 
 
 # Seconds per trial of each study of a fit of the 2020 store at the default settings, 48 trials each, on 2
-# workers of a 2-core machine (the fit record of the profile before the shipped one, 3410 s in all: each
-# study's seconds over its trials, the judging of its finalists included; the shipped fit's ran 1.1-1.3 times
-# slower on a slower day). They order the pool's studies and say which are cheap (`study_trials`), the same
-# on any machine; a study not here is estimated.
+# workers of a 2-core machine (the record of a fit of 3410 s in all, two profiles before the shipped one: each
+# study's seconds over its trials, the judging of its finalists included; later fits' studies ran 0.9-1.3 times
+# as long, LunarLander's D-COACH 1.6 times in the shipped fit, whose teachers there give more feedback). They
+# order the pool's studies and say which are cheap (`study_trials`), the same on any machine; a study not here
+# is estimated.
 TRIAL_SECONDS: dict[tuple[str, str, str], float] = {
     ("cartpole", "perception", "state"): 1.31, ("cartpole", "perception", "action"): 0.15,
     ("reacher", "perception", "state"): 6.67, ("reacher", "perception", "action"): 1.29,
