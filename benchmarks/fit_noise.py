@@ -57,10 +57,12 @@ def make_job(study: str, data_dir: Path, settings: Any) -> Any:
     if stage not in ("perception", "teaching") or unit not in units:
         raise ValueError(f"--study {study!r}: expected TASK/perception/(state|action) or "
                          "TASK/teaching/(tips|dcoach)")
-    data, episodes, _tlx, _ = people_frames(data_dir, [task])
-    overrides = {g.task: dict(g.overrides) for g in data.protocol.tasks if g.task == task}.get(task, {})
-    steps = data.steps[data.steps["task"] == task] if data.steps is not None else None
-    values = fit.people_values(episodes, steps, {task: get_task(task, **overrides)})
+    data, episodes, _tlx, tasks = people_frames(data_dir)  # every task: a mean's scale pools them (`mean_scales`)
+    if task not in tasks:
+        raise ValueError(f"--study {study!r}: {data_dir} has no sets of task {task!r}; it has: {', '.join(tasks)}")
+    every = {g.task: dict(g.overrides) for g in data.protocol.tasks if g.task in tasks}
+    overrides = every.get(task, {})
+    values = fit.people_values(episodes, data.steps, {t: get_task(t, **every.get(t, {})) for t in tasks})
     cap = data.protocol.episodes.max_per_condition
     sp = unit if stage == "perception" else fit.METHOD_SPACE[unit]
     counts = fit.teleop_counts(episodes, task, fit.SPACE_OF_TELEOP[sp], cap)

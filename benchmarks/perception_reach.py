@@ -167,7 +167,7 @@ def _judged(fit: Any, targets: Any, job: Any, sim: Any, profile: dict[str, Any],
     """``profile`` on ``people`` as ``job`` simulates them: the loss, its parts, and the simulated mean and sd
     per target."""
     values = fit.simulate_people(job, sim, profile, people)
-    loss, parts = fit.loss_of(job.people, values)
+    loss, parts = fit.loss_of(job.people, values, job.scales)
     summary = targets.summarise(values).set_index("target")
     return {"judged_loss": loss, "judged_parts": parts,
             "judged": {t: {"mean": float(summary.loc[t, "mean"]), "sd": float(summary.loc[t, "sd"]),

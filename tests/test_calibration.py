@@ -128,6 +128,30 @@ def test_targets_per_set_and_their_comparison() -> None:
     assert exact.passes and exact.z_mean == pytest.approx(-0.5)
 
 
+def test_the_fit_scales_a_mean_by_at_least_the_median_sd_of_its_target_over_the_tasks() -> None:
+    # two LunarLander people who happened to agree; the other tasks' people differ as people do
+    sds = {"cartpole": [0.2, 0.4, 0.6], "reacher": [0.1, 0.15, 0.2], "lunarlander": [0.42, 0.44]}
+    values = pd.DataFrame([{"task": t, "target": "feedback_first/dcoach", "participant": i + 1, "value": v}
+                           for t, vs in sds.items() for i, v in enumerate(vs)]
+                          + [{"task": "lunarlander", "target": "episodes/dcoach", "participant": i + 1, "value": v}
+                             for i, v in enumerate([40.0, 50.0])])
+    summary = targets.summarise(values)
+    scales = targets.mean_scales(summary, "lunarlander")
+    assert scales == pytest.approx({"feedback_first/dcoach": 0.05, "episodes/dcoach": math.sqrt(50)})
+    assert targets.mean_scales(summary, "cartpole") == pytest.approx({"feedback_first/dcoach": 0.05})
+    # the mean's distance shrinks by the scale, the sd's is held against the people's own
+    plain = targets.compare("feedback_first/dcoach", 0.43, 0.0141, 0.33, 0.05)
+    scaled = targets.compare("feedback_first/dcoach", 0.43, 0.0141, 0.33, 0.05, scales["feedback_first/dcoach"])
+    assert (plain.z_mean, scaled.z_mean) == (pytest.approx(-0.1 / 0.02), pytest.approx(-0.1 / 0.05))
+    assert scaled.z_sd == plain.z_sd
+    # a scale below the people's sd changes nothing
+    assert targets.compare("episodes/dcoach", 45.0, 7.07, 40.0, 7.0, 1.0) == targets.compare(
+        "episodes/dcoach", 45.0, 7.07, 40.0, 7.0)
+    sim = values[values["task"] == "lunarlander"].assign(value=lambda v: v["value"] - 0.1)
+    people = {"feedback_first/dcoach": (0.43, 0.0141)}
+    assert fit.loss_of(people, sim, scales)[0] < fit.loss_of(people, sim)[0]
+
+
 def test_a_spread_becomes_a_range_within_the_search_bounds() -> None:
     p = space.Param("reaction_delay", "int", 0, 10)
     assert p.spread(4, 0.5) == [2, 6] and p.spread(8, 0.5) == [4, 10]
@@ -298,6 +322,7 @@ def test_a_study_is_made_of_its_own_targets_and_a_chosen_profile_can_be_judged_o
     job = fit.perception_job(url, "cartpole", "action", values, {}, counts, settings, 50)
     assert (job.name, set(job.people)) == ("cartpole/perception/action", {"teleop_return/teleop_action"})
     assert job.people["teleop_return/teleop_action"] == pytest.approx((0.4, 0.1))
+    assert job.scales == pytest.approx({"teleop_return/teleop_action": 0.1})  # one task: its own sd
     teaching = fit.teaching_job(url, "cartpole", "dcoach", values, {}, counts, {}, {"reaction_delay": 3}, settings, 50)
     assert set(teaching.people) == {"teleop_return/teleop_action", "episodes/dcoach", "feedback_run/dcoach"}
     assert teaching.also == (space.stop_rule_start([4.0, 8.0, 12.0], 50),) and teaching.start == {"reaction_delay": 3}

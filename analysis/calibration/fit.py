@@ -53,7 +53,10 @@ killed run left running is marked failed, and a start among them is enqueued aga
 records what its objective was made of (targets, settings other than the budget, the fit's version);
 a storage whose study was made of something else is refused, never mixed into.
 
-The loss of a target is ``z_mean**2 + z_sd**2`` (`targets.compare`), summed over the study's targets.
+The loss of a target is ``z_mean**2 + z_sd**2`` (`targets.compare`), summed over the study's targets. The
+mean's distance is scaled by the larger of the people's sd and the median of that target's sd over the tasks
+(`targets.mean_scales`: a sd from 2-5 people may be tiny by chance); the sd is held against the people's own.
+The acceptance (`benchmarks/calibration.py`, the check table) uses the people's sd as it is.
 """
 
 from __future__ import annotations
@@ -88,7 +91,7 @@ from tips.teachers.tlx import (
 )
 
 SPACE_OF_TELEOP = {"state": "teleop_state", "action": "teleop_action"}
-OBJECTIVE_VERSION = 14  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
+OBJECTIVE_VERSION = 15  # 2: joint perception and teaching studies on whole runs; 3: a press's duration;
 # 4: the stop rule's own spread, and teaching studies also start from the stop rule the people's episode counts give;
 # 5: where every person taught to the cap, the stop rule is fixed there, not searched;
 # 6: teleoperation's agreement with the perceived rule, on recorded steps, a target beside its return;
@@ -99,7 +102,8 @@ OBJECTIVE_VERSION = 14  # 2: joint perception and teaching studies on whole runs
 # simulated person explores on their own (`simulate.TaskSimulator`); a group of simulated people draws the
 # variation stratified (`draws`), and the check simulation's people are others than the trials';
 # 13: CartPole's agreement and lag on the keyed steps only, as the 2020 recordings hold them (`agreement`);
-# 14: D-COACH's teachers may press without taking in what the controls already do (`notices_controls`)
+# 14: D-COACH's teachers may press without taking in what the controls already do (`notices_controls`);
+# 15: a mean's distance scaled by at least the median of its target's people's sd over the tasks (`mean_scales`)
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 
@@ -107,7 +111,7 @@ METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 class Settings:
     """The size of the fit. ``budget``: Optuna trials per study (4 studies per task)."""
 
-    budget: int = 48  # 31-65 min on 2 workers of 2 cores for the 2020 store (5 people, 3 tasks) as the machine varies
+    budget: int = 42  # the 2020 store (5 people, 3 tasks) on 2 workers of 2 cores: 48 took 3815 s on a quiet day
     seed: int = 0
     people: int = 8  # simulated people per trial of a perception study, and of the check simulation
     people_teaching: int = 6  # simulated people per trial of a teaching study (twice 4 / 3: judged better, fit_noise)
@@ -139,6 +143,7 @@ class Job:
     fixed: dict[str, Any] = field(default_factory=dict)  # teacher fields set, not searched (`space.stop_rule_fixed`)
     teleop: dict[str, Any] = field(default_factory=dict)  # the people's teleoperation episodes (`teleop_counts`)
     trials: int | None = None  # this study's trials (None: ``settings.budget``; `study_trials` sets it in a fit)
+    scales: dict[str, float] = field(default_factory=dict)  # target -> its mean's scale (`targets.mean_scales`)
 
     @property
     def budget(self) -> int:
@@ -159,15 +164,17 @@ class StudyResult:
     trial_loss: float | None = None  # its loss on the fit's own people (``loss``: on the selection's, if any)
 
 
-def loss_of(people: dict[str, tuple[float, float]], sim: pd.DataFrame) -> tuple[float, dict[str, float]]:
+def loss_of(people: dict[str, tuple[float, float]], sim: pd.DataFrame, scales: dict[str, float] | None = None
+            ) -> tuple[float, dict[str, float]]:
     """The fit's loss of simulated per-set values ``sim`` against the people's (mean, sd) per target, and
-    its part per target (``z_mean**2 + z_sd**2``; a target the simulation lacks costs 10)."""
+    its part per target (``z_mean**2 + z_sd**2``, the mean's distance over ``scales`` where that is larger
+    than the people's sd: `targets.mean_scales`; a target the simulation lacks costs 10)."""
     summary = targets.summarise(sim).set_index("target")
     total, parts = 0.0, {}
     for target, (mean, sd) in people.items():
         if target in summary.index:
             row = summary.loc[target]
-            c = targets.compare(target, mean, sd, float(row["mean"]), float(row["sd"]))
+            c = targets.compare(target, mean, sd, float(row["mean"]), float(row["sd"]), (scales or {}).get(target, 0.0))
         else:
             c = targets.Comparison(10.0, 0.0)
         parts[target] = c.loss
@@ -286,7 +293,7 @@ def run_study(job: Job) -> StudyResult:
         values = {p.name: p.suggest(trial) for p in params}
         for spread in varied:
             values[spread] = space.SPREADS[spread].suggest(trial)
-        loss, parts = loss_of(job.people, simulate_people(job, sim, profile_for(values), fit_people(job)))
+        loss, parts = loss_of(job.people, simulate_people(job, sim, profile_for(values), fit_people(job)), job.scales)
         for target, part in parts.items():
             trial.set_user_attr(target, part)
         return loss
@@ -323,7 +330,7 @@ def _judge_again(job: Job, study: Any, sim: simulate.TaskSimulator, trial: Any, 
     does not simulate it again."""
     key = f"selection/{len(selection_people(job))}/{trial.number}"
     if key not in study.user_attrs:
-        loss, parts = loss_of(job.people, simulate_people(job, sim, profile, selection_people(job)))
+        loss, parts = loss_of(job.people, simulate_people(job, sim, profile, selection_people(job)), job.scales)
         study.set_user_attr(key, {"loss": loss, "parts": parts})
     judged = study.user_attrs[key]
     return float(judged["loss"]), {k: float(v) for k, v in judged["parts"].items()}
@@ -344,7 +351,8 @@ def objective_of(job: Job) -> dict[str, Any]:
             "seed": s.seed, "people": s.people,
             "people_teaching": s.people_teaching, "horizon": s.horizon, "teleop_episodes": teleop_episodes(job),
             "teleop": job.teleop if teleop_episodes(job) is None else {},
-            "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())}}
+            "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())},
+            "scales": {k: round(float(v), 12) for k, v in sorted(job.scales.items())}}
 
 
 def open_storage(url: str) -> Any:
@@ -372,14 +380,20 @@ def _people_targets(values: pd.DataFrame, task: str, wanted: Callable[[str], boo
     return {r.target: (float(r.mean), float(r.sd)) for r in summary.itertuples() if wanted(r.target)}
 
 
+def _scales(values: pd.DataFrame, task: str, people: dict[str, tuple[float, float]]) -> dict[str, float]:
+    """The mean's scale of each of ``people``'s targets, over the tasks of ``values`` (`targets.mean_scales`)."""
+    scales = targets.mean_scales(targets.summarise(values), task)
+    return {k: scales[k] for k in people if k in scales}
+
+
 def perception_job(storage: str, task: str, space_name: str, values: pd.DataFrame, overrides: dict[str, Any],
                    counts: dict[str, Any], settings: Settings, cap: int) -> Job:
     """The perception study of ``task`` in a feedback space, on the people's teleoperation targets of that
     space in ``values`` (`targets.per_set` rows, agreement included); ``counts``: `teleop_counts`."""
     condition = SPACE_OF_TELEOP[space_name]
-    return Job(storage, f"{task}/perception/{space_name}", "perception", task, overrides, space_name,
-               _people_targets(values, task, lambda x: x in _teleop_targets(condition)), settings, cap,
-               teleop=counts)
+    people = _people_targets(values, task, lambda x: x in _teleop_targets(condition))
+    return Job(storage, f"{task}/perception/{space_name}", "perception", task, overrides, space_name, people,
+               settings, cap, teleop=counts, scales=_scales(values, task, people))
 
 
 def teaching_job(storage: str, task: str, method: str, values: pd.DataFrame, overrides: dict[str, Any],
@@ -395,9 +409,9 @@ def teaching_job(storage: str, task: str, method: str, values: pd.DataFrame, ove
             target.split("/")[0] in ("episodes", "feedback_first", "feedback_run") and target.endswith(f"/{method}"))
 
     also = () if fixed else tuple(a for a in [space.stop_rule_start(episode_counts(values, task, method), cap)] if a)
-    return Job(storage, f"{task}/teaching/{method}", "teaching", task, overrides, method,
-               _people_targets(values, task, wanted), settings, cap, start=start, also=also, fixed=fixed,
-               teleop=counts)
+    people = _people_targets(values, task, wanted)
+    return Job(storage, f"{task}/teaching/{method}", "teaching", task, overrides, method, people, settings, cap,
+               start=start, also=also, fixed=fixed, teleop=counts, scales=_scales(values, task, people))
 
 
 def judge(job: Job, profile: dict[str, Any], people: range, sim: simulate.TaskSimulator | None = None
@@ -410,7 +424,7 @@ def judge(job: Job, profile: dict[str, Any], people: range, sim: simulate.TaskSi
     torch.set_num_threads(1)
     own = None if sim is not None else simulate.TaskSimulator(get_task(job.task, **job.overrides), job.settings.seed)
     try:
-        return loss_of(job.people, simulate_people(job, sim or own, profile, people))
+        return loss_of(job.people, simulate_people(job, sim or own, profile, people), job.scales)
     finally:
         if own is not None:
             own.close()

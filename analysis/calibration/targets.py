@@ -84,7 +84,7 @@ def summarise(values: pd.DataFrame) -> pd.DataFrame:
 class Comparison:
     """A simulated target against the people's: its standardised distances and whether it passes."""
 
-    z_mean: float  # (simulated mean - people's mean) / max(people's sd, floor)
+    z_mean: float  # (simulated mean - people's mean) / max(people's sd, floor[, the fit's scale])
     z_sd: float  # log2((simulated sd + floor) / (people's sd + floor))
 
     @property
@@ -97,14 +97,30 @@ class Comparison:
         return self.z_mean ** 2 + self.z_sd ** 2
 
 
-def compare(target: str, people_mean: float, people_sd: float, sim_mean: float, sim_sd: float) -> Comparison:
-    """`Comparison` of one target (a missing sd - one set - counts as 0)."""
+def compare(target: str, people_mean: float, people_sd: float, sim_mean: float, sim_sd: float,
+            mean_scale: float = 0.0) -> Comparison:
+    """`Comparison` of one target (a missing sd - one set - counts as 0). ``mean_scale``: a larger scale
+    for the mean's distance than the people's sd (the fit's loss: `mean_scales`; the acceptance uses none)."""
     floor = SD_FLOOR[kind_of(target)]
     p_sd = 0.0 if not np.isfinite(people_sd) else float(people_sd)
     s_sd = 0.0 if not np.isfinite(sim_sd) else float(sim_sd)
-    z_mean = (sim_mean - people_mean) / max(p_sd, floor) if np.isfinite(sim_mean) else 10.0
+    scale = max(p_sd, floor, mean_scale if np.isfinite(mean_scale) else 0.0)
+    z_mean = (sim_mean - people_mean) / scale if np.isfinite(sim_mean) else 10.0
     z_sd = math.log2((s_sd + floor) / (p_sd + floor))
     return Comparison(float(z_mean), float(z_sd))
+
+
+def mean_scales(summary: pd.DataFrame, task: str) -> dict[str, float]:
+    """Per target of ``task`` in ``summary`` (`summarise`): the median of that target's people's sd over the
+    tasks in ``summary`` (its own sd where no other task has it).
+
+    A sd between 2-5 people is a rough estimate of how much people differ: two people who happened to
+    agree (LunarLander's D-COACH feedback in the first episodes, 0.42 +- 0.02) would make any shift of the
+    simulated mean cost its square over 0.02**2 and outweigh every other target. The fit scales a mean's
+    distance by the larger of the two (`compare`); its sd is still held against the people's own."""
+    rows = summary[summary["task"] == task]
+    sds = summary.groupby("target")["sd"].median()
+    return {str(r.target): float(sds[r.target]) for r in rows.itertuples() if np.isfinite(sds[r.target])}
 
 
 def comparison_table(people: pd.DataFrame, simulated: pd.DataFrame) -> pd.DataFrame:
