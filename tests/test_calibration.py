@@ -139,6 +139,11 @@ def test_the_fit_scales_a_mean_by_at_least_the_median_sd_of_its_target_over_the_
     scales = targets.mean_scales(summary, "lunarlander")
     assert scales == pytest.approx({"feedback_first/dcoach": 0.05, "episodes/dcoach": math.sqrt(50)})
     assert targets.mean_scales(summary, "cartpole") == pytest.approx({"feedback_first/dcoach": 0.05})
+    # a task whose values are a tenth of the others' is not measured against their absolute spread
+    rates = {"cartpole": [0.1, 0.5], "lunarlander": [0.2, 0.6], "reacher": [0.01, 0.03]}
+    small = targets.summarise(pd.DataFrame([{"task": t, "target": "feedback_run/tips", "participant": i + 1,
+                                             "value": v} for t, vs in rates.items() for i, v in enumerate(vs)]))
+    assert targets.mean_scales(small, "reacher") == pytest.approx({"feedback_run/tips": 0.01 * 2 ** 0.5})  # its own sd
     # the mean's distance shrinks by the scale, the sd's is held against the people's own
     plain = targets.compare("feedback_first/dcoach", 0.43, 0.0141, 0.33, 0.05)
     scaled = targets.compare("feedback_first/dcoach", 0.43, 0.0141, 0.33, 0.05, scales["feedback_first/dcoach"])

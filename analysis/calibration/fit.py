@@ -54,8 +54,9 @@ records what its objective was made of (targets, settings other than the budget,
 a storage whose study was made of something else is refused, never mixed into.
 
 The loss of a target is ``z_mean**2 + z_sd**2`` (`targets.compare`), summed over the study's targets. The
-mean's distance is scaled by the larger of the people's sd and the median of that target's sd over the tasks
-(`targets.mean_scales`: a sd from 2-5 people may be tiny by chance); the sd is held against the people's own.
+mean's distance is scaled by the larger of the people's sd and the sd the other tasks' people suggest for that
+target (`targets.mean_scales`: a sd from 2-5 people may be tiny by chance); the sd is held against the
+people's own.
 The acceptance (`benchmarks/calibration.py`, the check table) uses the people's sd as it is.
 """
 
@@ -103,7 +104,7 @@ OBJECTIVE_VERSION = 15  # 2: joint perception and teaching studies on whole runs
 # variation stratified (`draws`), and the check simulation's people are others than the trials';
 # 13: CartPole's agreement and lag on the keyed steps only, as the 2020 recordings hold them (`agreement`);
 # 14: D-COACH's teachers may press without taking in what the controls already do (`notices_controls`);
-# 15: a mean's distance scaled by at least the median of its target's people's sd over the tasks (`mean_scales`)
+# 15: a mean's distance scaled by at least the sd the other tasks' people suggest for its target (`mean_scales`)
 METHOD_SPACE = {"tips": "state", "dcoach": "action"}
 
 

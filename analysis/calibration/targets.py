@@ -111,16 +111,24 @@ def compare(target: str, people_mean: float, people_sd: float, sim_mean: float, 
 
 
 def mean_scales(summary: pd.DataFrame, task: str) -> dict[str, float]:
-    """Per target of ``task`` in ``summary`` (`summarise`): the median of that target's people's sd over the
-    tasks in ``summary`` (its own sd where no other task has it).
+    """Per target of ``task`` in ``summary`` (`summarise`): the sd the other tasks' people suggest for it,
+    the smaller of the median of that target's sd over the tasks in ``summary`` and its mean times the
+    median of sd / mean over them (both include ``task``'s own).
 
     A sd between 2-5 people is a rough estimate of how much people differ: two people who happened to
     agree (LunarLander's D-COACH feedback in the first episodes, 0.42 +- 0.02) would make any shift of the
     simulated mean cost its square over 0.02**2 and outweigh every other target. The fit scales a mean's
-    distance by the larger of the two (`compare`); its sd is still held against the people's own."""
-    rows = summary[summary["task"] == task]
-    sds = summary.groupby("target")["sd"].median()
-    return {str(r.target): float(sds[r.target]) for r in rows.itertuples() if np.isfinite(sds[r.target])}
+    distance by the larger of this and the people's own sd (`compare`); its sd is still held against the
+    people's own. The relative view keeps a target whose values are small in one task (Reacher's feedback
+    rates, a tenth of the others') from being measured against the others' absolute spread."""
+    ok = summary[np.isfinite(summary["sd"]) & (summary["mean"].abs() > 0)]
+    absolute = ok.groupby("target")["sd"].median()
+    relative = (ok["sd"] / ok["mean"].abs()).groupby(ok["target"]).median()
+    scales = {}
+    for r in summary[summary["task"] == task].itertuples():
+        if r.target in absolute.index and np.isfinite(r.mean):
+            scales[str(r.target)] = float(min(absolute[r.target], abs(r.mean) * relative[r.target]))
+    return scales
 
 
 def comparison_table(people: pd.DataFrame, simulated: pd.DataFrame) -> pd.DataFrame:
