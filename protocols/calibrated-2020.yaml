@@ -9,7 +9,7 @@
 calibration:
   optimiser: optuna 5.1.0 TPESampler (multivariate, seeded per study)
   settings:
-    budget: 48
+    budget: 42
     seed: 0
     people: 8
     people_teaching: 6
@@ -21,34 +21,34 @@ calibration:
     select_people: 6
     cheap_factor: 4
     cheap_ratio: 30.0
-  seconds: 3815.4
+  seconds: 3153.8
   storage: calibrated-2020.optuna.db
   loss:
     cartpole/perception/state: 4.5305
-    cartpole/perception/action: 1.0462
-    reacher/perception/state: 0.0295
-    reacher/perception/action: 0.7697
-    lunarlander/perception/state: 6.9523
-    lunarlander/perception/action: 5.7825
+    cartpole/perception/action: 1.8113
+    reacher/perception/state: 0.8375
+    reacher/perception/action: 1.1423
+    lunarlander/perception/state: 5.591
+    lunarlander/perception/action: 1.4505
     cartpole/teaching/tips: 7.9471
-    cartpole/teaching/dcoach: 2.0695
-    reacher/teaching/tips: 0.8645
-    reacher/teaching/dcoach: 0.7382
-    lunarlander/teaching/tips: 8.6563
-    lunarlander/teaching/dcoach: 29.6378
+    cartpole/teaching/dcoach: 2.1283
+    reacher/teaching/tips: 0.8741
+    reacher/teaching/dcoach: 4.4696
+    lunarlander/teaching/tips: 8.1283
+    lunarlander/teaching/dcoach: 7.7729
   trials:
-    cartpole/perception/state: 48
-    cartpole/perception/action: 192
-    reacher/perception/state: 48
-    reacher/perception/action: 48
-    lunarlander/perception/state: 48
-    lunarlander/perception/action: 192
-    cartpole/teaching/tips: 48
-    cartpole/teaching/dcoach: 192
-    reacher/teaching/tips: 48
-    reacher/teaching/dcoach: 48
-    lunarlander/teaching/tips: 48
-    lunarlander/teaching/dcoach: 48
+    cartpole/perception/state: 42
+    cartpole/perception/action: 168
+    reacher/perception/state: 42
+    reacher/perception/action: 42
+    lunarlander/perception/state: 42
+    lunarlander/perception/action: 168
+    cartpole/teaching/tips: 42
+    cartpole/teaching/dcoach: 168
+    reacher/teaching/tips: 42
+    reacher/teaching/dcoach: 42
+    lunarlander/teaching/tips: 42
+    lunarlander/teaching/dcoach: 42
   sets:
     cartpole: 5
     reacher: 4
@@ -108,18 +108,18 @@ tasks:
       teacher:
         action_model: perceived
         reaction_delay: 2
-        dead_band_scale: 0.2947
-        feedback_probability: 0.9933
-        error_probability: 0.1228
+        dead_band_scale: 0.4017
+        feedback_probability: 0.6711
+        error_probability: 0.0806
         decision_interval: 1
         press_steps: 4
-        notices_controls: 0.9968
-        engagement: 0.808
-        fatigue: 0.0318
-        thinning: 0.5419
-        min_episodes: 3
-        patience: 4
-        satisfied_return: 1.1414
+        notices_controls: 0.8693
+        engagement: 0.741
+        fatigue: 0.0262
+        thinning: 0.4878
+        min_episodes: 9
+        patience: 11
+        satisfied_return: 0.7855
         satisfied_episodes: 1
         teleop_episodes: 18
       variation:
@@ -128,40 +128,40 @@ tasks:
         - 3
         dead_band_scale:
         - 0.25
-        - 0.4144
+        - 0.632
         feedback_probability:
-        - 0.5896
+        - 0.2862
         - 1.0
         error_probability:
-        - 0.0729
-        - 0.1727
+        - 0.0344
+        - 0.1268
         engagement:
-        - 0.4796
+        - 0.316
         - 1.0
         min_episodes:
-        - 1
-        - 6
-        patience:
-        - 1
         - 7
+        - 11
+        patience:
+        - 8
+        - 14
         teleop_episodes:
         - 10
         - 25
     tlx:
       base:
-        mental: 0.174
-        physical: 0.124
-        temporal: 0.1677
+        mental: 0.1612
+        physical: 0.1112
+        temporal: 0.155
         performance: 0.0
-        effort: 0.1615
+        effort: 0.1487
         frustration: 0.1757
-      feedback_weight: 0.5427
+      feedback_weight: 0.5823
       performance_weight: 0.4383
       duration_weight: 0.0
       error_weight: 0.0
       time_weight: 0.0
       participant_sd: 0.1009
-      noise_sd: 0.1347
+      noise_sd: 0.136
   reacher:
     state:
       teacher:
@@ -170,32 +170,32 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 8
-        dead_band_scale: 1.1529
-        feedback_probability: 0.47
-        error_probability: 0.1474
-        decision_interval: 3
-        press_steps: 4
-        engagement: 0.0505
-        fatigue: 0.0179
-        thinning: 0.8414
+        reaction_delay: 4
+        dead_band_scale: 2.2416
+        feedback_probability: 0.301
+        error_probability: 0.0274
+        decision_interval: 9
+        press_steps: 2
+        engagement: 0.1028
+        fatigue: 0.0167
+        thinning: 0.9003
         teleop_episodes: 6
       variation:
         reaction_delay:
-        - 4
-        - 10
+        - 2
+        - 6
         dead_band_scale:
-        - 0.6243
-        - 1.6815
+        - 1.1564
+        - 3.3268
         feedback_probability:
-        - 0.2545
-        - 0.6855
+        - 0.2
+        - 0.4467
         error_probability:
-        - 0.0798
-        - 0.2151
+        - 0.0141
+        - 0.0406
         engagement:
-        - 0.0273
-        - 0.0736
+        - 0.053
+        - 0.1525
         teleop_episodes:
         - 3
         - 8
@@ -206,48 +206,48 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 0
-        dead_band_scale: 3.5079
-        feedback_probability: 0.4991
-        error_probability: 0.0384
-        decision_interval: 3
-        press_steps: 2
-        notices_controls: 0.7634
-        engagement: 0.4088
-        fatigue: 0.0508
-        thinning: 0.7564
+        reaction_delay: 1
+        dead_band_scale: 3.8479
+        feedback_probability: 0.8334
+        error_probability: 0.0773
+        decision_interval: 4
+        press_steps: 1
+        notices_controls: 0.6088
+        engagement: 0.143
+        fatigue: 0.1542
+        thinning: 0.7835
         teleop_episodes: 7
       variation:
         dead_band_scale:
-        - 0.7623
-        - 6.2535
+        - 3.5044
+        - 4.1914
         feedback_probability:
-        - 0.2
-        - 0.8898
+        - 0.759
+        - 0.9078
         error_probability:
-        - 0.0083
-        - 0.0684
+        - 0.0704
+        - 0.0842
         engagement:
-        - 0.0888
-        - 0.7288
+        - 0.1303
+        - 0.1558
         teleop_episodes:
         - 5
         - 8
     tlx:
       base:
-        mental: 0.5071
-        physical: 0.4187
-        temporal: 0.3749
+        mental: 0.6224
+        physical: 0.6349
+        temporal: 0.5912
         performance: 0.0
-        effort: 0.4187
+        effort: 0.6349
         frustration: 0.2087
-      feedback_weight: 0.4883
+      feedback_weight: 0.0327
       performance_weight: 0.4518
       duration_weight: 0.0
       error_weight: 0.1
-      time_weight: 0.0879
+      time_weight: 0.0
       participant_sd: 0.0951
-      noise_sd: 0.166
+      noise_sd: 0.1767
   lunarlander:
     state:
       teacher:
@@ -256,32 +256,32 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 1
-        dead_band_scale: 6.3995
-        feedback_probability: 0.8963
-        error_probability: 0.0892
+        reaction_delay: 3
+        dead_band_scale: 7.7736
+        feedback_probability: 0.7104
+        error_probability: 0.1622
         decision_interval: 1
-        press_steps: 4
-        engagement: 0.4171
-        fatigue: 0.013
-        thinning: 0.4669
+        press_steps: 5
+        engagement: 0.3622
+        fatigue: 0.0095
+        thinning: 0.6665
         teleop_episodes: 19
       variation:
         reaction_delay:
-        - 0
-        - 2
+        - 1
+        - 5
         dead_band_scale:
-        - 2.3469
+        - 2.5895
         - 8.0
         feedback_probability:
-        - 0.3287
+        - 0.2367
         - 1.0
         error_probability:
-        - 0.0327
-        - 0.1456
+        - 0.054
+        - 0.2704
         engagement:
-        - 0.153
-        - 0.6813
+        - 0.1207
+        - 0.6037
         teleop_episodes:
         - 17
         - 21
@@ -292,48 +292,48 @@ tasks:
         patience: 50
         satisfied_return: 10.0
         satisfied_episodes: 1
-        reaction_delay: 4
-        dead_band_scale: 4.1589
-        feedback_probability: 0.7564
-        error_probability: 0.108
-        decision_interval: 6
-        press_steps: 10
-        notices_controls: 0.8227
-        engagement: 0.8498
-        fatigue: 0.0087
-        thinning: 0.4521
+        reaction_delay: 5
+        dead_band_scale: 1.1993
+        feedback_probability: 0.8422
+        error_probability: 0.0625
+        decision_interval: 8
+        press_steps: 9
+        notices_controls: 0.7418
+        engagement: 0.6292
+        fatigue: 0.0347
+        thinning: 0.4802
         teleop_episodes: 18
       variation:
         reaction_delay:
-        - 1
-        - 7
+        - 4
+        - 6
         dead_band_scale:
-        - 1.4665
-        - 6.8514
+        - 1.0168
+        - 1.3818
         feedback_probability:
-        - 0.2667
-        - 1.0
+        - 0.714
+        - 0.9704
         error_probability:
-        - 0.0381
-        - 0.1779
+        - 0.053
+        - 0.072
         engagement:
-        - 0.2996
-        - 1.0
+        - 0.5335
+        - 0.725
         teleop_episodes:
         - 14
         - 21
     tlx:
       base:
-        mental: 0.6492
-        physical: 0.582
-        temporal: 0.457
+        mental: 0.7303
+        physical: 0.7178
+        temporal: 0.5928
         performance: 0.1944
-        effort: 0.582
+        effort: 0.7178
         frustration: 0.6194
-      feedback_weight: 0.3066
+      feedback_weight: 0.1053
       performance_weight: 0.1257
       duration_weight: 0.0
       error_weight: 0.0
-      time_weight: 0.0791
+      time_weight: 0.0
       participant_sd: 0.109
-      noise_sd: 0.1249
+      noise_sd: 0.126
