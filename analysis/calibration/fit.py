@@ -41,9 +41,10 @@ to judge again: the best trial as it stands).
 Each study runs ``budget`` trials, and a cheap one (a trial at most 1/``cheap_ratio`` of the fit's dearest,
 by `TRIAL_SECONDS`) ``cheap_factor`` times as many, a quarter of them random draws before TPE models the
 losses (`study_trials`, `startup_trials`): at the default budget CartPole's and LunarLander's action-space
-perception and CartPole's D-COACH teaching, whose 48 trials took 7-58 s against the dearest study's 31
-minutes; with 48 trials and 6 random ones, CartPole's action-space perception settled in the worse of two
-valleys (`benchmarks/perception_reach`).
+perception and CartPole's D-COACH teaching, whose 48 trials took 7-58 s in a fit whose dearest study took
+31 minutes; with 48 trials and 6 random ones, CartPole's action-space perception settled in the worse of
+two valleys (`benchmarks/perception_reach`). At 48 trials a fit of the 2020 store took 3815 s on 2 workers
+of 2 cores, over the hour; at 42, 3154 s, and 6 more trials left its acceptance as it was (README).
 
 Every Optuna study is seeded (TPE, multivariate) and sequential, so its result depends only on the
 data, the seed and the budget; ``workers`` run different studies at once. The studies live in one
