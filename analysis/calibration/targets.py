@@ -117,7 +117,7 @@ def mean_scales(summary: pd.DataFrame, task: str) -> dict[str, float]:
 
     A sd between 2-5 people is a rough estimate of how much people differ: two people who happened to
     agree (LunarLander's D-COACH feedback in the first episodes, 0.42 +- 0.02) would make any shift of the
-    simulated mean cost its square over 0.02**2 and outweigh every other target. The fit scales a mean's
+    simulated mean cost its square over 0.02**2 (0.05 off: 6.25). The fit scales a mean's
     distance by the larger of this and the people's own sd (`compare`); its sd is still held against the
     people's own. The relative view keeps a target whose values are small in one task (Reacher's feedback
     rates, a tenth of the others') from being measured against the others' absolute spread."""
