@@ -74,11 +74,13 @@ def processor_model() -> str:
 
 
 def write_json(path: Path, payload: dict[str, Any]) -> None:
-    """``payload`` as JSON at ``path``, after a record of the machine and the numerical libraries."""
+    """``payload`` as JSON at ``path`` (its folder made where missing), after a record of the machine and the
+    numerical libraries."""
     from study.software import software_versions
 
     payload = {"machine": {"python": platform.python_version(), "processor": processor_model(),
                            "cpus": os.cpu_count(), "software": software_versions()}, **payload}
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(payload, indent=2))
     print(f"\nwrote {path}")
 

@@ -7,8 +7,10 @@ study's targets of ``z_mean**2 + z_sd**2``, as in the fit; lower is better) is w
 buys. Each size is ``TRIALSxPEOPLE`` (Optuna trials x simulated people per trial); the selection's people
 are the fit's (``select_people``, or as many as a trial's where it has more). Sizes cost in proportion
 to trials x people; each runs with every seed of ``--seeds``, so that a size's spread over seeds shows
-how much of one fit's result is luck. A teaching study starts from the stage's default start (not a
-perception study's result), so its losses are comparable between sizes, not with a whole fit's.
+how much of one fit's result is luck. A teaching study starts from the stage's default start, so its
+losses are comparable between sizes, not with a whole fit's; with ``--start-from`` a fit's storage, it
+starts where that fit's perception study of its space ended, as in that fit. ``--held-trials`` sets
+`Settings.perception_held_trials` (a teaching study's first trials search its teaching parameters alone).
 
     python -m benchmarks.fit_noise --study cartpole/perception/action --sizes 48x4,48x16 --seeds 0,1,2,3
 
@@ -72,6 +74,32 @@ def make_job(study: str, data_dir: Path, settings: Any) -> Any:
     return fit.teaching_job("", task, unit, values, overrides, counts, fixed, {}, settings, cap)
 
 
+def perception_choice(storage: Path, teaching: Any, data_dir: Path, tmp: Path) -> dict[str, Any]:
+    """The values the perception study of ``teaching``'s space chose in the fit whose Optuna storage is
+    ``storage`` (a copy of it is read; ValueError where it has no such finished study)."""
+    import shutil
+
+    import optuna
+
+    from analysis.calibration import fit
+
+    if teaching.stage != "teaching":
+        raise ValueError("--start-from: only a teaching study starts from a perception study's choice")
+    if not storage.is_file():
+        raise ValueError(f"--start-from: {storage} is not a file (a fit's .optuna.db)")
+    copy = tmp / "start-from.optuna.db"
+    shutil.copyfile(storage, copy)
+    name = f"{teaching.task}/perception/{fit.METHOD_SPACE[teaching.unit]}"
+    url = f"sqlite:///{copy}"
+    try:
+        trials = [t for t in optuna.load_study(study_name=name, storage=url).trials
+                  if t.state == optuna.trial.TrialState.COMPLETE]
+    except KeyError:
+        raise ValueError(f"--start-from: {storage} holds no study {name!r}") from None
+    job = replace(make_job(name, data_dir, fit.Settings()), storage=url, trials=len(trials))
+    return fit.run_study(job).params  # finished: no trial runs, the stored judgements choose
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--study", default="cartpole/perception/action")
@@ -82,6 +110,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="an imported store (default: the 2020 data imported into a temporary folder)")
     parser.add_argument("--legacy", type=Path, default=common.legacy_2020())
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fit_noise.json")
+    parser.add_argument("--held-trials", type=int, default=0,
+                        help="a teaching study's first trials with its perception held at its start "
+                             "(`Settings.perception_held_trials`)")
+    parser.add_argument("--start-from", type=Path, default=None,
+                        help="a fit's Optuna storage: a teaching study starts where that fit's perception study of "
+                             "its space ended, as in that fit (the file is read, not changed)")
     args = parser.parse_args(argv)
     try:
         sizes = parse_sizes(args.sizes)
@@ -97,7 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         data_dir = common.people_store(args.data_dir, args.legacy, Path(tmp))
         try:
-            prototype = make_job(args.study, data_dir, fit.Settings())
+            prototype = make_job(args.study, data_dir, fit.Settings(perception_held_trials=args.held_trials))
+            if args.start_from is not None:
+                prototype = replace(prototype, start=perception_choice(args.start_from, prototype, data_dir, Path(tmp)))
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
@@ -130,7 +166,9 @@ def main(argv: list[str] | None = None) -> int:
     print(common.table(["trials x people", "runs", "median judged loss", "worst judged loss", "mean seconds"],
                        [(f"{s['trials']}x{s['people']}", s["runs"], f"{s['median_judged_loss']:.3f}",
                          f"{s['worst_judged_loss']:.3f}", f"{s['mean_seconds']:.0f}") for s in summary]))
-    common.write_json(args.out, {"study": args.study, "judge": args.judge,
+    common.write_json(args.out, {"study": args.study, "judge": args.judge, "held_trials": args.held_trials,
+                                 "start_from": str(args.start_from) if args.start_from else None,
+                                 "start": prototype.start,
                                  "seeds": seeds, "runs": runs, "sizes": summary,
                                  "time": time.strftime("%Y-%m-%d %H:%M")})
     return 0

@@ -366,6 +366,29 @@ def test_a_teaching_study_fits_perception_and_teaching_together_starting_from_th
                               start=start, also=({"min_episodes": 8},)))
 
 
+def test_a_teaching_study_may_hold_its_perception_at_its_start_for_its_first_trials(tmp_path: Path) -> None:
+    import optuna
+
+    people = {"teleop_return/teleop_action": (0.4, 0.1), "feedback_run/dcoach": (0.3, 0.1)}
+    settings = fit.Settings(budget=3, seed=1, people=2, people_teaching=2, teleop_episodes=1, horizon=2, select=0,
+                            perception_held_trials=2)
+    start = {**space.PERCEPTION_START, "reaction_delay": 5, "dead_band_scale": 2.0, "spread": 0.1}
+    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/teaching/dcoach", "teaching", "cartpole", {}, "dcoach",
+                  people, settings, cap=50, start=start)
+    fit.run_study(job)
+    trials = optuna.load_study(study_name=job.name, storage=job.storage).trials
+    perception = [p.name for p in space.PERCEPTION] + ["spread"]
+    held = {k: start[k] for k in perception}
+    assert [{k: t.params[k] for k in perception} for t in trials[:2]] == [held, held]
+    assert trials[1].params["engagement"] != trials[0].params["engagement"]  # the teaching parameters searched
+    assert {k: trials[2].params[k] for k in perception} != held  # then everything
+    assert fit.held_perception(dataclasses.replace(job, stage="perception"), space.PERCEPTION, start) == {}
+    with pytest.raises(UsageError, match="perception_held_trials"):  # held otherwise: another study
+        fit.run_study(dataclasses.replace(job, settings=dataclasses.replace(settings, perception_held_trials=1)))
+    with pytest.raises(UsageError, match="perception_held_trials"):  # or none held
+        fit.run_study(dataclasses.replace(job, settings=dataclasses.replace(settings, perception_held_trials=0)))
+
+
 def test_a_teaching_study_teleoperates_as_many_episodes_as_the_people_did_drawn_per_person() -> None:
     counts = {"teleop_episodes": 3, "range": [1, 5]}
     settings = fit.Settings(seed=1, people_teaching=6, horizon=1)  # teleop_episodes None: the people's counts
@@ -555,6 +578,30 @@ def test_the_fit_noise_benchmark_judges_each_seed_and_size_on_fresh_people(mini_
     assert "TRIALSxPEOPLE" in capsys.readouterr().err
     assert fit_noise.main(["--study", "cartpole/teaching/bc", "--data-dir", str(mini_people)]) == 2
     assert "TASK/teaching/(tips|dcoach)" in capsys.readouterr().err
+
+
+def test_the_fit_noise_benchmark_can_start_a_teaching_study_where_a_fits_perception_study_ended(
+        mini_people: Path, tmp_path: Path, capsys) -> None:
+    from benchmarks import fit_noise
+
+    storage = tmp_path / "fit.optuna.db"
+    perception = dataclasses.replace(fit_noise.make_job("cartpole/perception/state", mini_people, fit.Settings()),
+                                     storage=f"sqlite:///{storage}", trials=2)
+    chosen = fit.run_study(perception).params
+    before = storage.read_bytes()
+    out = tmp_path / "noise.json"
+    assert fit_noise.main(["--study", "cartpole/teaching/tips", "--sizes", "1x1", "--seeds", "0", "--judge", "1",
+                           "--start-from", str(storage), "--held-trials", "1", "--data-dir", str(mini_people),
+                           "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["start"] == chosen and report["held_trials"] == 1
+    assert storage.read_bytes() == before  # the fit's storage is read, never written
+    assert fit_noise.main(["--study", "cartpole/perception/state", "--start-from", str(storage),
+                           "--data-dir", str(mini_people)]) == 2
+    assert "only a teaching study" in capsys.readouterr().err
+    assert fit_noise.main(["--study", "cartpole/teaching/dcoach", "--start-from", str(storage),
+                           "--data-dir", str(mini_people)]) == 2
+    assert "no study 'cartpole/perception/action'" in capsys.readouterr().err
 
 
 def test_the_perception_reach_benchmark_judges_its_best_random_profiles_and_the_fitted_one_afresh(

@@ -67,6 +67,7 @@ import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
@@ -125,6 +126,7 @@ class Settings:
     select_people: int = 6  # at least as many as a trial's people: a noisier judgement than the trials' would not help
     cheap_factor: int = 4  # trials of a cheap study (`study_trials`), in units of ``budget``
     cheap_ratio: float = 30.0  # a study is cheap where its trial costs at most 1/cheap_ratio of the fit's dearest
+    perception_held_trials: int = 0  # a teaching study's first trials, its perception held at its start (`run_study`)
 
 
 @dataclass
@@ -269,7 +271,7 @@ def run_study(job: Job) -> StudyResult:
     made_of = json.loads(json.dumps(objective_of(job)))  # as the storage gives it back
     if study.trials and study.user_attrs.get("objective") != made_of:
         had = study.user_attrs.get("objective")
-        differ = (f"other {', '.join(k for k in made_of if had.get(k) != made_of[k])}" if had
+        differ = (f"other {', '.join(k for k in sorted({*made_of, *had}) if had.get(k) != made_of.get(k))}" if had
                   else "an earlier version of the fit")
         raise UsageError(f"{job.storage.removeprefix('sqlite:///')}: its study {job.name!r} was fitted with "
                          f"{differ}; give --out another path (or remove that file) to fit afresh")
@@ -300,9 +302,19 @@ def run_study(job: Job) -> StudyResult:
             trial.set_user_attr(target, part)
         return loss
 
-    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-    if done < job.budget:
-        study.optimize(objective, n_trials=job.budget - done)
+    def completed() -> int:
+        return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+
+    done = completed()
+    held = held_perception(job, params, start)
+    if held and completed() < min(job.settings.perception_held_trials, job.budget):
+        with warnings.catch_warnings():  # experimental since optuna 2.4, unchanged since; tested here
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            study.sampler = optuna.samplers.PartialFixedSampler(held, sampler)
+        study.optimize(objective, n_trials=min(job.settings.perception_held_trials, job.budget) - completed())
+        study.sampler = sampler
+    if completed() < job.budget:
+        study.optimize(objective, n_trials=job.budget - completed())
     complete = sorted((t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE),
                       key=lambda t: (float(t.value), t.number))
     best, loss, parts = complete[0], float(complete[0].value), dict(complete[0].user_attrs)
@@ -317,6 +329,17 @@ def run_study(job: Job) -> StudyResult:
     return StudyResult(job.name, profile_for(dict(best.params)), loss, len(complete),
                        time.perf_counter() - started, {k: float(v) for k, v in parts.items()},
                        dict(best.params), done, best.number, float(best.value))
+
+
+def held_perception(job: Job, params: tuple[space.Param, ...], start: dict[str, Any]) -> dict[str, Any]:
+    """What a teaching study's first ``perception_held_trials`` trials hold at ``start`` (the perception
+    study's choice): the perception parameters and their spread, so that those trials search the teaching
+    parameters alone and TPE's later, joint trials begin near a teacher whose feedback fits. Empty for a
+    perception study or none held."""
+    if job.stage != "teaching" or job.settings.perception_held_trials <= 0:
+        return {}
+    names = [p.name for p in space.PERCEPTION] + ["spread"]
+    return {k: min(max(start[k], p.low), p.high) for k in names if k in start and (p := _param(params, k))}
 
 
 def startup_trials(job: Job) -> int:
@@ -353,6 +376,8 @@ def objective_of(job: Job) -> dict[str, Any]:
             "seed": s.seed, "people": s.people,
             "people_teaching": s.people_teaching, "horizon": s.horizon, "teleop_episodes": teleop_episodes(job),
             "teleop": job.teleop if teleop_episodes(job) is None else {},
+            **({"perception_held_trials": s.perception_held_trials}
+               if job.stage == "teaching" and s.perception_held_trials > 0 else {}),
             "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())},
             "scales": {k: round(float(v), 12) for k, v in sorted(job.scales.items())}}
 
