@@ -14,7 +14,9 @@ Stages, per task of the people's store:
    person's perception allows). Two starts are enqueued: the perception fit with `space.TEACHING_START`,
    and the same with the stop rule the people's episode counts give (`space.stop_rule_start`); where
    every person taught to the cap, the stop rule is instead fixed there (`space.stop_rule_fixed`: the
-   only rule with no spread between people) and the rest searched with one start. Runs
+   only rule with no spread between people) and the rest searched with one start. With
+   ``perception_held_trials``, the study's first trials hold the perception parameters and their spread
+   at the perception study's choice and search the teaching parameters alone (`held_perception`). Runs
    are whole (to the teacher's own stop or the people's cap) on both sides unless ``horizon`` cuts
    them (a cut run cannot show how long people teach);
 3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation:
