@@ -128,7 +128,8 @@ class Settings:
     select_people: int = 6  # at least as many as a trial's people: a noisier judgement than the trials' would not help
     cheap_factor: int = 4  # trials of a cheap study (`study_trials`), in units of ``budget``
     cheap_ratio: float = 30.0  # a study is cheap where its trial costs at most 1/cheap_ratio of the fit's dearest
-    perception_held_trials: int = 12  # a teaching study's first trials, its perception held at its start (`run_study`)
+    perception_held_trials: int = 0  # a teaching study's first trials, its perception held at its start (`run_study`;
+    # 12 was measured: README)
 
 
 @dataclass
