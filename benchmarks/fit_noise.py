@@ -126,15 +126,18 @@ def main(argv: list[str] | None = None) -> int:
     common.single_thread()
 
     from analysis.calibration import fit
+    from study.errors import UsageError
 
     runs: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         data_dir = common.people_store(args.data_dir, args.legacy, Path(tmp))
         try:
+            if args.held_trials < 0:
+                raise ValueError(f"--held-trials {args.held_trials}: expected 0 (none held) or more")
             prototype = make_job(args.study, data_dir, fit.Settings(perception_held_trials=args.held_trials))
             if args.start_from is not None:
                 prototype = replace(prototype, start=perception_choice(args.start_from, prototype, data_dir, Path(tmp)))
-        except ValueError as exc:
+        except (ValueError, UsageError) as exc:  # UsageError: a storage fitted with other settings
             print(f"error: {exc}", file=sys.stderr)
             return 2
         for seed in seeds:

@@ -602,6 +602,9 @@ def test_the_fit_noise_benchmark_can_start_a_teaching_study_where_a_fits_percept
     assert fit_noise.main(["--study", "cartpole/teaching/dcoach", "--start-from", str(storage),
                            "--data-dir", str(mini_people)]) == 2
     assert "no study 'cartpole/perception/action'" in capsys.readouterr().err
+    assert fit_noise.main(["--study", "cartpole/teaching/tips", "--held-trials", "-1",
+                           "--data-dir", str(mini_people)]) == 2
+    assert "--held-trials -1" in capsys.readouterr().err
 
 
 def test_the_perception_reach_benchmark_judges_its_best_random_profiles_and_the_fitted_one_afresh(
