@@ -288,8 +288,7 @@ def run_study(job: Job) -> StudyResult:
     if not study.trials:
         study.set_user_attr("objective", made_of)
         for values in (start, *({**start, **change} for change in job.also)):
-            study.enqueue_trial({k: min(max(v, p.low), p.high) if (p := _param(params, k)) else v
-                                 for k, v in values.items()})
+            study.enqueue_trial(_within_ranges(params, values))
 
     def profile_for(values: dict[str, Any]) -> dict[str, Any]:
         mine = space.profile_of(values, params, varied)
@@ -342,7 +341,7 @@ def held_perception(job: Job, params: tuple[space.Param, ...], start: dict[str, 
     if job.stage != "teaching" or job.settings.perception_held_trials <= 0:
         return {}
     names = [p.name for p in space.PERCEPTION] + ["spread"]
-    return {k: min(max(start[k], p.low), p.high) for k in names if k in start and (p := _param(params, k))}
+    return _within_ranges(params, {k: start[k] for k in names if k in start and _param(params, k)})
 
 
 def startup_trials(job: Job) -> int:
@@ -397,6 +396,11 @@ def _param(params: tuple[space.Param, ...], name: str) -> space.Param | None:
         if p.name == name:
             return p
     return None
+
+
+def _within_ranges(params: tuple[space.Param, ...], values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` with each searched parameter's (and spread's) value clipped to its search range."""
+    return {k: min(max(v, p.low), p.high) if (p := _param(params, k)) else v for k, v in values.items()}
 
 
 def _teleop_targets(condition: str) -> tuple[str, str, str]:
