@@ -389,6 +389,25 @@ def test_a_teaching_study_may_hold_its_perception_at_its_start_for_its_first_tri
         fit.run_study(dataclasses.replace(job, settings=dataclasses.replace(settings, perception_held_trials=0)))
 
 
+def test_a_teaching_study_may_search_the_band_a_person_corrects_by_apart_from_the_band_they_steer_by(
+        tmp_path: Path) -> None:
+    import optuna
+
+    people = {"teleop_return/teleop_state": (0.4, 0.1), "feedback_run/tips": (0.3, 0.1)}
+    settings = fit.Settings(budget=2, seed=1, people=2, people_teaching=2, teleop_episodes=1, horizon=2, select=0,
+                            correction_band=True)
+    job = fit.Job(f"sqlite:///{tmp_path / 's.db'}", "cartpole/teaching/tips", "teaching", "cartpole", {}, "tips",
+                  people, settings, cap=50, start=dict(space.PERCEPTION_START))
+    result = fit.run_study(job)
+    trials = optuna.load_study(study_name=job.name, storage=job.storage).trials
+    assert trials[0].params["correction_band_scale"] == 1.0  # the start: the band steered by
+    assert trials[1].params["correction_band_scale"] != 1.0
+    assert result.profile["teacher"]["correction_band_scale"] == trials[result.selected].params["correction_band_scale"]
+    assert "correction_band_scale" not in {p.name for p in space.teaching_params(50, "tips")}  # off: not searched
+    with pytest.raises(UsageError, match="correction_band"):  # searched or not: another study, never mixed
+        fit.run_study(dataclasses.replace(job, settings=dataclasses.replace(settings, correction_band=False)))
+
+
 def test_a_teaching_study_teleoperates_as_many_episodes_as_the_people_did_drawn_per_person() -> None:
     counts = {"teleop_episodes": 3, "range": [1, 5]}
     settings = fit.Settings(seed=1, people_teaching=6, horizon=1)  # teleop_episodes None: the people's counts

@@ -125,6 +125,24 @@ def test_no_feedback_inside_the_dead_band() -> None:
     assert h is None
 
 
+def test_a_corrective_teacher_corrects_errors_its_correction_band_lets_through_and_teleoperation_ignores_it() -> None:
+    base = replace(EXACT, dead_band=0.05, dead_band_scale=2.0)  # the band steered by: 0.1
+    small, large = cart_obs(0.07), cart_obs(0.12)  # tip errors 0.07 and 0.12
+    for kind in ("state", "state_teleop"):
+        assert [h is None for h in feed(make_teacher(kind, CARTPOLE, base, 0), [small, large])] == [True, False]
+    eager = replace(base, correction_band_scale=0.5)  # corrects what it would leave alone while steering
+    assert [int(h[0]) for h in feed(make_teacher("state", CARTPOLE, eager, 0), [small, large])] == [-1, -1]
+    assert [h is None for h in feed(make_teacher("state_teleop", CARTPOLE, eager, 0), [small, large])] == [True, False]
+    lax = replace(base, correction_band_scale=1.5)  # a band of 0.15: neither is worth a correction
+    assert feed(make_teacher("state", CARTPOLE, lax, 0), [small, large]) == [None, None]
+    # a perceived D-COACH teacher judges what it sees with the same band; its teleoperation does not
+    perceived = replace(base, action_model="perceived")
+    for kind, scale, expected in (("action", 0.5, [1]), ("action", 1.0, None), ("action_teleop", 0.5, None)):
+        teacher = make_teacher(kind, CARTPOLE, replace(perceived, correction_band_scale=scale), 0)
+        (h,) = feed(teacher, [small], last_action=0)
+        assert (h is None) if expected is None else h.tolist() == expected
+
+
 def test_reacher_hold_still_near_the_target_while_the_arm_moves_or_chatters() -> None:
     near = TARGET + np.array([0.005, -0.005])
     teacher = make_teacher("state", REACHER, EXACT, 0)

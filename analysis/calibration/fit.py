@@ -16,7 +16,9 @@ Stages, per task of the people's store:
    every person taught to the cap, the stop rule is instead fixed there (`space.stop_rule_fixed`: the
    only rule with no spread between people) and the rest searched with one start. With
    ``perception_held_trials``, the study's first trials hold the perception parameters and their spread
-   at the perception study's choice and search the teaching parameters alone (`held_perception`). Runs
+   at the perception study's choice and search the teaching parameters alone (`held_perception`). With
+   ``correction_band``, it also searches how large an error a person corrects, relative to the dead band
+   they steer by (`TeacherParams.correction_band_scale`): the band itself stays shared. Runs
    are whole (to the teacher's own stop or the people's cap) on both sides unless ``horizon`` cuts
    them (a cut run cannot show how long people teach);
 3. how many teleoperation episodes people do: the people's mean and spread directly (no simulation:
@@ -130,6 +132,7 @@ class Settings:
     cheap_ratio: float = 30.0  # a study is cheap where its trial costs at most 1/cheap_ratio of the fit's dearest
     perception_held_trials: int = 0  # a teaching study's first trials, its perception held at its start (`run_study`;
     # 12 was measured: README)
+    correction_band: bool = False  # teaching studies also search `TeacherParams.correction_band_scale` (README)
 
 
 @dataclass
@@ -259,8 +262,8 @@ def run_study(job: Job) -> StudyResult:
         params, start = space.PERCEPTION, space.PERCEPTION_START
         varied = {"spread": space.PERCEPTION_VARIED}
     else:
-        params = tuple(p for p in (*space.PERCEPTION, *space.teaching_params(job.cap, job.unit))
-                       if p.name not in job.fixed)
+        teaching = space.teaching_params(job.cap, job.unit, job.settings.correction_band)
+        params = tuple(p for p in (*space.PERCEPTION, *teaching) if p.name not in job.fixed)
         stop_varied = tuple(f for f in space.STOP_VARIED if f not in job.fixed)
         varied = {"spread": (*space.PERCEPTION_VARIED, *space.TEACHING_VARIED),
                   **({"stop_spread": stop_varied} if stop_varied else {})}
@@ -380,6 +383,7 @@ def objective_of(job: Job) -> dict[str, Any]:
             "teleop": job.teleop if teleop_episodes(job) is None else {},
             **({"perception_held_trials": s.perception_held_trials}
                if job.stage == "teaching" and s.perception_held_trials > 0 else {}),
+            **({"correction_band": True} if job.stage == "teaching" and s.correction_band else {}),
             "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())},
             "scales": {k: round(float(v), 12) for k, v in sorted(job.scales.items())}}
 

@@ -53,12 +53,16 @@ PERCEPTION: tuple[Param, ...] = (
 )
 PERCEPTION_VARIED = ("reaction_delay", "dead_band_scale", "feedback_probability", "error_probability")
 
-def teaching_params(cap: int, method: str) -> tuple[Param, ...]:
+def teaching_params(cap: int, method: str, correction_band: bool = False) -> tuple[Param, ...]:
     """The teaching parameters of ``method``; stop counts range up to the people's episode cap. D-COACH's
-    also say how often a person takes in what the controls already do (`TeacherParams.notices_controls`)."""
+    also say how often a person takes in what the controls already do (`TeacherParams.notices_controls`).
+    With ``correction_band``, also how large an error a person corrects relative to the band they steer by
+    (`TeacherParams.correction_band_scale`)."""
     controls = (Param("notices_controls", "float", 0.0, 1.0),) if method == "dcoach" else ()
+    band = (CORRECTION_BAND,) if correction_band else ()
     return (
         *controls,
+        *band,
         Param("engagement", "float", 0.02, 1.0, log=True),
         Param("fatigue", "float", 0.0, 0.3),
         Param("thinning", "float", 0.0, 1.0),
@@ -69,6 +73,9 @@ def teaching_params(cap: int, method: str) -> tuple[Param, ...]:
     )
 
 
+# A teaching study of a shared dead band moved it x0.4 (CartPole TIPS), x19 (LunarLander TIPS) and x0.6
+# (Reacher D-COACH) from where teleoperation had put it, so the range reaches x20 both ways.
+CORRECTION_BAND = Param("correction_band_scale", "float", 0.05, 20.0, log=True)
 TEACHING_VARIED = ("engagement",)
 STOP_VARIED = ("min_episodes", "patience")
 SPREAD = Param("spread", "float", 0.0, 0.9)
@@ -80,8 +87,9 @@ TEACHING_NEVER_CONTENT = 10.0  # a satisfied_return no normalised return reaches
 PERCEPTION_START = {"reaction_delay": 2, "dead_band_scale": 1.0, "feedback_probability": 0.8,
                     "error_probability": 0.05, "decision_interval": 1, "press_steps": 1,
                     "spread": 0.3}
-TEACHING_START = {"notices_controls": 1.0, "engagement": 1.0, "fatigue": 0.0, "thinning": 0.5, "min_episodes": 10,
-                  "patience": 5, "satisfied_return": 1.2, "satisfied_episodes": 1, "spread": 0.3, "stop_spread": 0.3}
+TEACHING_START = {"correction_band_scale": 1.0, "notices_controls": 1.0, "engagement": 1.0, "fatigue": 0.0,
+                  "thinning": 0.5, "min_episodes": 10, "patience": 5, "satisfied_return": 1.2,
+                  "satisfied_episodes": 1, "spread": 0.3, "stop_spread": 0.3}
 
 
 def stop_rule_start(counts: Sequence[float], cap: int) -> dict[str, float]:

@@ -11,6 +11,9 @@ A subclass only says what a person would want to correct in one (delayed) observ
 2. lapse: a due correction is given with probability ``feedback_probability``;
 3. error: each nonzero sign of a given correction is flipped with ``error_probability``.
 
+A corrective teacher's dead band is the one it steers by times ``correction_band_scale`` (how large an
+error a person bothers to correct while watching an agent); teleoperation teachers steer by it alone.
+
 With ``decision_interval`` k > 1 the teacher judges only every k-th step of an episode and holds
 what it decided (a key, or none) for the k - 1 steps after it: people correct intermittently. With
 ``press_steps`` m > 1 a key, once pressed, stays down for the m - 1 steps after it (a press has a
@@ -75,7 +78,8 @@ class BaseTeacher(ABC):
         self.params = params
         self.rng = np.random.Generator(np.random.PCG64(seed))
         n_dims = task.n_features if self.space == "state" else (1 if task.discrete else task.action_dim)
-        self.dead_band = np.asarray(params.scaled_dead_bands(task.name, self.space, n_dims), dtype=np.float64)
+        self.dead_band = np.asarray(params.scaled_dead_bands(task.name, self.space, n_dims, correcting=self.thins),
+                                    dtype=np.float64)
         self.look_ahead = params.look_ahead(task.name)
         self.counters = TeacherCounters()
         self._seen: deque[np.ndarray] = deque(maxlen=params.reaction_delay + 1)

@@ -151,7 +151,8 @@ class ActionTeacher(BaseTeacher):
         super().__init__(task, params, seed)
         self._bounds = None if task.discrete else task.action_bounds()
         self._actions: deque[np.ndarray] = deque(maxlen=params.action_window)
-        self.seen_band = np.asarray(params.scaled_dead_bands(task.name, "state", task.n_features), dtype=np.float64)
+        seen = params.scaled_dead_bands(task.name, "state", task.n_features, correcting=self.thins)
+        self.seen_band = np.asarray(seen, dtype=np.float64)
 
     def effect(self, action: np.ndarray) -> np.ndarray:
         assert self._bounds is not None

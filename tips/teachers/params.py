@@ -97,6 +97,10 @@ class TeacherParams:
     no expert (`perceived`)."""
     dead_band_scale: float = Field(1.0, gt=0, le=100)
     """Multiplies the dead band (the task's default or `dead_band`): how large an error must be to be seen."""
+    correction_band_scale: float = Field(1.0, gt=0, le=100)
+    """Corrective teachers: multiplies the scaled dead band when the person watches an agent rather than
+    steers: how large an error they bother to correct (below 1: they correct what they would leave alone
+    while steering; 1: the band they steer by). Teleoperation teachers ignore it."""
     decision_interval: int = Field(1, ge=1, le=100)
     """Steps a judgement lasts: the teacher judges anew every this many steps and holds its key (or
     its silence) in between (intermittent control; 1: judges every step)."""
@@ -145,9 +149,10 @@ class TeacherParams:
             raise ValueError(f"field 'dead_band' = {band!r}: task {task!r} needs one value or {n_dims}")
         return tuple(float(b) for b in band)
 
-    def scaled_dead_bands(self, task: str, space: str, n_dims: int) -> tuple[float, ...]:
-        """`dead_bands` times `dead_band_scale`."""
-        return tuple(b * self.dead_band_scale for b in self.dead_bands(task, space, n_dims))
+    def scaled_dead_bands(self, task: str, space: str, n_dims: int, correcting: bool = False) -> tuple[float, ...]:
+        """`dead_bands` times `dead_band_scale` (and `correction_band_scale` where ``correcting``)."""
+        scale = self.dead_band_scale * (self.correction_band_scale if correcting else 1.0)
+        return tuple(b * scale for b in self.dead_bands(task, space, n_dims))
 
     def look_ahead(self, task: str) -> float:
         """`anticipation`, or the task's default."""
