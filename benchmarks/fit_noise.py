@@ -10,7 +10,9 @@ to trials x people; each runs with every seed of ``--seeds``, so that a size's s
 how much of one fit's result is luck. A teaching study starts from the stage's default start, so its
 losses are comparable between sizes, not with a whole fit's; with ``--start-from`` a fit's storage, it
 starts where that fit's perception study of its space ended, as in that fit. ``--held-trials`` sets
-`Settings.perception_held_trials` (a teaching study's first trials search its teaching parameters alone).
+`Settings.perception_held_trials` (a teaching study's first trials search its teaching parameters alone);
+``--correction-band`` sets `Settings.correction_band` (a teaching study also searches the band a person
+corrects by).
 
     python -m benchmarks.fit_noise --study cartpole/perception/action --sizes 48x4,48x16 --seeds 0,1,2,3
 
@@ -116,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--start-from", type=Path, default=None,
                         help="a fit's Optuna storage: a teaching study starts where that fit's perception study of "
                              "its space ended, as in that fit (the file is read, not changed)")
+    parser.add_argument("--correction-band", action="store_true",
+                        help="a teaching study also searches correction_band_scale (`Settings.correction_band`)")
     args = parser.parse_args(argv)
     try:
         sizes = parse_sizes(args.sizes)
@@ -134,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         try:
             if args.held_trials < 0:
                 raise ValueError(f"--held-trials {args.held_trials}: expected 0 (none held) or more")
-            prototype = make_job(args.study, data_dir, fit.Settings(perception_held_trials=args.held_trials))
+            prototype = make_job(args.study, data_dir, fit.Settings(perception_held_trials=args.held_trials,
+                                                                         correction_band=args.correction_band))
             if args.start_from is not None:
                 prototype = replace(prototype, start=perception_choice(args.start_from, prototype, data_dir, Path(tmp)))
         except (ValueError, UsageError) as exc:  # UsageError: a storage fitted with other settings
@@ -170,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
                        [(f"{s['trials']}x{s['people']}", s["runs"], f"{s['median_judged_loss']:.3f}",
                          f"{s['worst_judged_loss']:.3f}", f"{s['mean_seconds']:.0f}") for s in summary]))
     common.write_json(args.out, {"study": args.study, "judge": args.judge, "held_trials": args.held_trials,
+                                 "correction_band": args.correction_band,
                                  "start_from": str(args.start_from) if args.start_from else None,
                                  "start": prototype.start,
                                  "seeds": seeds, "runs": runs, "sizes": summary,
