@@ -102,6 +102,19 @@ def perception_choice(storage: Path, teaching: Any, data_dir: Path, tmp: Path) -
     return fit.run_study(job).params  # finished: no trial runs, the stored judgements choose
 
 
+def parse_held(text: str) -> int | None:
+    """``--held-trials``: a count of 0 or more, or 'all' (None)."""
+    if text.strip() == "all":
+        return None
+    try:
+        held = int(text)
+    except ValueError:
+        held = -1
+    if held < 0:
+        raise ValueError(f"--held-trials {text}: expected 0 (none held) or more, or 'all'")
+    return held
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--study", default="cartpole/perception/action")
@@ -112,8 +125,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="an imported store (default: the 2020 data imported into a temporary folder)")
     parser.add_argument("--legacy", type=Path, default=common.legacy_2020())
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fit_noise.json")
-    parser.add_argument("--held-trials", type=int, default=0,
-                        help="a teaching study's first trials with its perception held at its start "
+    parser.add_argument("--held-trials", default="0",
+                        help="a teaching study's first trials with its perception held at its start, or 'all' "
                              "(`Settings.perception_held_trials`)")
     parser.add_argument("--start-from", type=Path, default=None,
                         help="a fit's Optuna storage: a teaching study starts where that fit's perception study of "
@@ -136,9 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         data_dir = common.people_store(args.data_dir, args.legacy, Path(tmp))
         try:
-            if args.held_trials < 0:
-                raise ValueError(f"--held-trials {args.held_trials}: expected 0 (none held) or more")
-            prototype = make_job(args.study, data_dir, fit.Settings(perception_held_trials=args.held_trials,
+            held = parse_held(args.held_trials)
+            prototype = make_job(args.study, data_dir, fit.Settings(perception_held_trials=held,
                                                                          correction_band=args.correction_band))
             if args.start_from is not None:
                 prototype = replace(prototype, start=perception_choice(args.start_from, prototype, data_dir, Path(tmp)))
@@ -174,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     print(common.table(["trials x people", "runs", "median judged loss", "worst judged loss", "mean seconds"],
                        [(f"{s['trials']}x{s['people']}", s["runs"], f"{s['median_judged_loss']:.3f}",
                          f"{s['worst_judged_loss']:.3f}", f"{s['mean_seconds']:.0f}") for s in summary]))
-    common.write_json(args.out, {"study": args.study, "judge": args.judge, "held_trials": args.held_trials,
+    common.write_json(args.out, {"study": args.study, "judge": args.judge, "held_trials": held,
                                  "correction_band": args.correction_band,
                                  "start_from": str(args.start_from) if args.start_from else None,
                                  "start": prototype.start,

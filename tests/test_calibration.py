@@ -387,6 +387,12 @@ def test_a_teaching_study_may_hold_its_perception_at_its_start_for_its_first_tri
         fit.run_study(dataclasses.replace(job, settings=dataclasses.replace(settings, perception_held_trials=1)))
     with pytest.raises(UsageError, match="perception_held_trials"):  # or none held
         fit.run_study(dataclasses.replace(job, settings=dataclasses.replace(settings, perception_held_trials=0)))
+    every = dataclasses.replace(job, storage=f"sqlite:///{tmp_path / 'all.db'}",
+                                settings=dataclasses.replace(settings, perception_held_trials=None))
+    fit.run_study(every)
+    trials = optuna.load_study(study_name=job.name, storage=every.storage).trials
+    assert len(trials) == 3 and all({k: t.params[k] for k in perception} == held for t in trials)  # None: all held
+    assert fit.held_trials(every) == 3 and fit.objective_of(every)["perception_held_trials"] == "all"
 
 
 def test_a_teaching_study_may_search_the_band_a_person_corrects_by_apart_from_the_band_they_steer_by(

@@ -130,8 +130,8 @@ class Settings:
     select_people: int = 6  # at least as many as a trial's people: a noisier judgement than the trials' would not help
     cheap_factor: int = 4  # trials of a cheap study (`study_trials`), in units of ``budget``
     cheap_ratio: float = 30.0  # a study is cheap where its trial costs at most 1/cheap_ratio of the fit's dearest
-    perception_held_trials: int = 0  # a teaching study's first trials, its perception held at its start (`run_study`;
-    # 12 was measured: README)
+    perception_held_trials: int | None = 0  # a teaching study's first trials, its perception held at its start
+    # (`run_study`; None: every trial; 12 and every trial were measured: README)
     correction_band: bool = False  # teaching studies also search `TeacherParams.correction_band_scale` (README)
 
 
@@ -312,11 +312,11 @@ def run_study(job: Job) -> StudyResult:
 
     done = completed()
     held = held_perception(job, params, start)
-    if held and completed() < min(job.settings.perception_held_trials, job.budget):
+    if held and completed() < held_trials(job):
         with warnings.catch_warnings():  # experimental since optuna 2.4, unchanged since; tested here
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             study.sampler = optuna.samplers.PartialFixedSampler(held, sampler)
-        study.optimize(objective, n_trials=min(job.settings.perception_held_trials, job.budget) - completed())
+        study.optimize(objective, n_trials=held_trials(job) - completed())
         study.sampler = sampler
     if completed() < job.budget:
         study.optimize(objective, n_trials=job.budget - completed())
@@ -341,10 +341,19 @@ def held_perception(job: Job, params: tuple[space.Param, ...], start: dict[str, 
     study's choice): the perception parameters and their spread, so that those trials search the teaching
     parameters alone and TPE's later, joint trials begin near a teacher whose feedback fits. Empty for a
     perception study or none held."""
-    if job.stage != "teaching" or job.settings.perception_held_trials <= 0:
+    if held_trials(job) == 0:
         return {}
     names = [p.name for p in space.PERCEPTION] + ["spread"]
     return _within_ranges(params, {k: start[k] for k in names if k in start and _param(params, k)})
+
+
+def held_trials(job: Job) -> int:
+    """How many of ``job``'s trials hold the perception at its start: ``perception_held_trials`` of a
+    teaching study's (None: all of them), none of a perception study's."""
+    held = job.settings.perception_held_trials
+    if job.stage != "teaching":
+        return 0
+    return job.budget if held is None else min(max(held, 0), job.budget)
 
 
 def startup_trials(job: Job) -> int:
@@ -381,8 +390,8 @@ def objective_of(job: Job) -> dict[str, Any]:
             "seed": s.seed, "people": s.people,
             "people_teaching": s.people_teaching, "horizon": s.horizon, "teleop_episodes": teleop_episodes(job),
             "teleop": job.teleop if teleop_episodes(job) is None else {},
-            **({"perception_held_trials": s.perception_held_trials}
-               if job.stage == "teaching" and s.perception_held_trials > 0 else {}),
+            **({"perception_held_trials": "all" if s.perception_held_trials is None else s.perception_held_trials}
+               if held_trials(job) > 0 else {}),
             **({"correction_band": True} if job.stage == "teaching" and s.correction_band else {}),
             "targets": {k: [round(float(v), 12) for v in ms] for k, ms in sorted(job.people.items())},
             "scales": {k: round(float(v), 12) for k, v in sorted(job.scales.items())}}
